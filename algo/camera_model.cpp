@@ -1,0 +1,50 @@
+#include "algo/camera_model.h"
+
+#include <cmath>
+
+#include <Eigen/LU>
+
+namespace seamhead {
+
+Eigen::Matrix3d CameraModel::K() const {
+  Eigen::Matrix3d k;
+  k << fx, 0, cx, 0, fy, cy, 0, 0, 1;
+  return k;
+}
+
+Eigen::Vector2d CameraModel::Distort(const Eigen::Vector2d& xn) const {
+  const double x = xn.x(), y = xn.y();
+  const double r2 = x * x + y * y;
+  const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+  return {x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
+          y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y};
+}
+
+Eigen::Vector2d CameraModel::Undistort(const Eigen::Vector2d& xd) const {
+  // Newton's method on Distort(x) = xd with a numeric Jacobian; starts
+  // from the fixed-point guess. Converges in a few steps for lenses whose
+  // distortion is monotonic over the image (all real machine-vision lenses).
+  Eigen::Vector2d x = xd;
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Vector2d f = Distort(x) - xd;
+    if (f.squaredNorm() < 1e-26) break;
+    const double h = 1e-7;
+    Eigen::Matrix2d J;
+    J.col(0) = (Distort(x + Eigen::Vector2d(h, 0)) - Distort(x - Eigen::Vector2d(h, 0))) / (2 * h);
+    J.col(1) = (Distort(x + Eigen::Vector2d(0, h)) - Distort(x - Eigen::Vector2d(0, h))) / (2 * h);
+    x -= J.inverse() * f;
+  }
+  return x;
+}
+
+Eigen::Vector2d CameraModel::Project(const Eigen::Vector3d& p) const {
+  const Eigen::Vector2d d = Distort({p.x() / p.z(), p.y() / p.z()});
+  return {fx * d.x() + cx, fy * d.y() + cy};
+}
+
+Eigen::Vector3d CameraModel::Ray(const Eigen::Vector2d& pixel) const {
+  const Eigen::Vector2d u = Undistort({(pixel.x() - cx) / fx, (pixel.y() - cy) / fy});
+  return {u.x(), u.y(), 1.0};
+}
+
+}  // namespace seamhead

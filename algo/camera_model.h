@@ -1,0 +1,26 @@
+// Pinhole camera with Brown–Conrady distortion, OpenCV's 5-coefficient
+// convention (k1 k2 p1 p2 k3). Units: pixels for image coordinates,
+// normalized (x/z, y/z) for ray coordinates.
+#pragma once
+
+#include <Eigen/Core>
+
+namespace seamhead {
+
+struct CameraModel {
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0;
+  int width = 0, height = 0;
+
+  Eigen::Matrix3d K() const;
+  // Ideal normalized coordinates -> distorted normalized coordinates.
+  Eigen::Vector2d Distort(const Eigen::Vector2d& xn) const;
+  // Distorted normalized -> ideal normalized (iterative; |residual| < 1e-12).
+  Eigen::Vector2d Undistort(const Eigen::Vector2d& xd) const;
+  // Camera-frame point (mm) -> distorted pixel. z must be > 0.
+  Eigen::Vector2d Project(const Eigen::Vector3d& p) const;
+  // Distorted pixel -> unit-z ray (x, y, 1) in the camera frame.
+  Eigen::Vector3d Ray(const Eigen::Vector2d& pixel) const;
+};
+
+}  // namespace seamhead

@@ -1,0 +1,96 @@
+// Normalized spacetime SSD (SSSD) stereo matching over a sequence of
+// rectified frame pairs.
+//
+// Method (after Davis et al. 2005 "Spacetime stereo" and the normalized SSSD
+// of the thesis in shared/reference): each pixel's intensity sequence is
+// normalized to zero temporal mean and unit temporal deviation, so gain and
+// offset differences between the cameras (specular steel, vignetting,
+// ambient light) cancel. The cost of disparity d at (x, y) is
+//   C(x,y,d) = sum over window W, frames t of (nL(x',y',t) - nR(x'-d,y',t))^2
+// computed in integer arithmetic as E_L + E_R - 2 * correlation. The winner
+// takes all over [min_disparity, min_disparity + num_disparities); a parabola
+// through the three costs around the minimum gives the subpixel disparity; a
+// left-right check removes occlusions and mismatches. Pixels whose temporal
+// swing is below min_swing_dn (shadow, no projector light) or that saturate in
+// any frame are rejected. Nothing depends on which patterns were projected.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+
+#include "algo/core/image.h"
+#include "algo/core/status.h"
+
+namespace seamhead {
+
+inline constexpr float kInvalidDisparity = -1.0e9f;
+inline bool IsValidDisparity(float d) { return d > -1.0e8f; }
+
+struct SssdConfig {
+  int window_radius = 2;      // window is (2r+1)^2 px, r in 0..limits::kMaxWindowRadius
+  int min_disparity = 0;      // px, may be negative on verged rigs
+  int num_disparities = 128;  // search width, px
+  int min_swing_dn = 10;      // temporal max - min below this: unlit, rejected
+  int saturation_dn = 250;    // any frame at or above this: saturated, rejected
+  int lr_tolerance_px = 1;    // |d_left - d_right| allowed by the consistency check
+  // Window correlation 1 - C / (E_L + E_R) of the best match must reach this
+  // (1 = identical normalized signals); lower matches are rejected.
+  double min_correlation = 0.5;
+  // The best cost must beat every cost more than 1 px away by this many
+  // percent of the window energy; otherwise the match is ambiguous.
+  double uniqueness_percent = 0.0;
+  // Radius of the neighbourhood whose RMS temporal deviation normalizes each
+  // pixel: -1 normalizes every pixel by its own deviation; >= 0 uses the
+  // (2k+1)^2 neighbourhood, so gain and offset still cancel locally while
+  // low-contrast (noisier) pixels weigh less.
+  int normalize_radius = 2;
+};
+
+struct MatchStats {
+  int valid = 0;          // pixels with a disparity
+  int unlit = 0;          // left pixels rejected for too small a temporal swing
+  int saturated = 0;      // left pixels rejected for saturation
+  int lr_rejected = 0;    // failed the left-right check
+  int edge_rejected = 0;  // minimum at the edge of the search range, or unmatched
+  int weak_rejected = 0;  // correlation below min_correlation or not unique
+};
+
+class SssdMatcher {
+ public:
+  // Allocates every buffer for images of width x height and up to max_frames
+  // frames. Call once at start-up.
+  Status Configure(int width, int height, int max_frames, const SssdConfig& config);
+
+  // left[t], right[t]: rectified frames of the same size as configured.
+  // disparity: x_left - x_right in px (float), kInvalidDisparity where none.
+  // No allocation. Blocks for the whole computation.
+  Status Match(std::span<const Gray8> left, std::span<const Gray8> right,
+               ImageView<float> disparity, MatchStats* stats);
+
+  const SssdConfig& config() const { return config_; }
+
+ private:
+  void Normalize(std::span<const Gray8> frames, bool reversed_planar, MatchStats* stats);
+  void CorrelateRow(int y, std::int32_t* out) const;
+
+  SssdConfig config_;
+  int width_ = 0, height_ = 0, max_frames_ = 0, frames_ = 0;
+  int margin_ = 0, rrow_ = 0;  // reversed right row: margin and length (elements)
+  // Left: [y][x][t] interleaved. Right: [t][y][k] planar with reversed rows.
+  std::unique_ptr<std::int16_t[]> nl_, nr_;
+  std::unique_ptr<std::int32_t[]> el_, er_;    // per-pixel temporal energy
+  std::unique_ptr<std::int32_t[]> elw_, erw_;  // window sums of the energy
+  std::unique_ptr<std::uint8_t[]> flag_l_, flag_r_;  // 0 ok, 1 unlit, 2 saturated
+  std::unique_ptr<std::int32_t[]> ring_;       // (2r+1) rows of W*D correlations
+  std::unique_ptr<std::int32_t[]> colsum_;     // W*D vertical window sums
+  std::unique_ptr<std::int32_t[]> acc_;        // D horizontal running sum
+  std::unique_ptr<std::int32_t[]> cost_;       // D costs of the current pixel
+  std::unique_ptr<std::int32_t[]> rbest_;      // per right pixel best cost
+  std::unique_ptr<std::int32_t[]> rdisp_;      // per right pixel best disparity index
+  std::unique_ptr<std::int32_t[]> ldisp_;      // per left pixel best disparity index (row)
+  std::unique_ptr<std::int32_t[]> tmp_;        // box filter scratch (W*H)
+  std::unique_ptr<float[]> var_, varw_, fmean_;  // temporal variance, its window mean, temporal mean
+};
+
+}  // namespace seamhead

@@ -1,0 +1,313 @@
+#include "hal/sim/sim_head.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "config/limits.h"
+
+namespace seamhead::sim {
+namespace {
+
+// Separable Gaussian blur of a float image in place (tmp is scratch).
+void GaussianBlur(ImageView<float> img, ImageView<float> tmp, double sigma) {
+  if (sigma <= 0.05) return;
+  constexpr int kMaxRadius = 12;
+  const int radius = std::min(kMaxRadius, static_cast<int>(std::ceil(3.0 * sigma)));
+  float k[2 * kMaxRadius + 1];
+  double sum = 0;
+  for (int i = -radius; i <= radius; ++i) sum += k[i + radius] = std::exp(-0.5 * i * i / (sigma * sigma));
+  for (int i = 0; i <= 2 * radius; ++i) k[i] = static_cast<float>(k[i] / sum);
+  const int w = img.width, h = img.height;
+  for (int y = 0; y < h; ++y) {
+    const float* s = img.row(y);
+    float* d = tmp.row(y);
+    for (int x = 0; x < w; ++x) {
+      float acc = 0;
+      for (int i = -radius; i <= radius; ++i) acc += k[i + radius] * s[std::clamp(x + i, 0, w - 1)];
+      d[x] = acc;
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    float* d = img.row(y);
+    for (int x = 0; x < w; ++x) d[x] = 0;
+    for (int i = -radius; i <= radius; ++i) {
+      const float* s = tmp.row(std::clamp(y + i, 0, h - 1));
+      const float ki = k[i + radius];
+      for (int x = 0; x < w; ++x) d[x] += ki * s[x];
+    }
+  }
+}
+
+inline std::uint32_t XorShift(std::uint32_t& s) {
+  s ^= s << 13;
+  s ^= s >> 17;
+  s ^= s << 5;
+  return s;
+}
+
+}  // namespace
+
+Status SimTrigger::DoSetState(bool active) {
+  const bool rising = active && !state_;
+  state_ = active;
+  if (rising) head_.Expose();
+  return Status::Ok();
+}
+
+int SimProjector::DoWidth() const { return head_.rig_.projector.width; }
+int SimProjector::DoHeight() const { return head_.rig_.projector.height; }
+
+Status SimProjector::DoLoadPatterns(std::span<const Gray8> patterns) {
+  if (!head_.configured_) return Status::Error(Code::kFailedPrecondition, "sim projector: not configured");
+  if (static_cast<int>(patterns.size()) > limits::kMaxPatternFrames)
+    return Status::Error(Code::kResourceExhausted, "sim projector: %zu patterns, memory holds %d",
+                         patterns.size(), limits::kMaxPatternFrames);
+  const ProjectorModel& pm = head_.rig_.projector;
+  const int n = static_cast<int>(patterns.size());
+  head_.proj_images_ = std::make_unique<Image<float>[]>(n + 1);
+  Image<float> tmp;
+  tmp.Allocate(pm.width, pm.height);
+  float lut[256];
+  for (int v = 0; v < 256; ++v)
+    lut[v] = static_cast<float>(pm.black_level + (1.0 - pm.black_level) * std::pow(v / 255.0, pm.gamma));
+  for (int i = 0; i <= n; ++i) {
+    Image<float>& img = head_.proj_images_[i];
+    img.Allocate(pm.width, pm.height);
+    for (int y = 0; y < pm.height; ++y) {
+      float* d = img.view().row(y);
+      for (int x = 0; x < pm.width; ++x) d[x] = i < n ? lut[patterns[i].row(y)[x]] : lut[255];
+    }
+    GaussianBlur(img.view(), tmp.view(), pm.blur_sigma_px);
+  }
+  head_.pattern_count_ = n;
+  return Status::Ok();
+}
+
+Status SimProjector::DoSelect(hal::Illumination what, int index) {
+  if (what == hal::Illumination::kPattern && (index < 0 || index >= head_.pattern_count_))
+    return Status::Error(Code::kOutOfRange, "sim projector: pattern %d of %d loaded", index,
+                         head_.pattern_count_);
+  if (what == hal::Illumination::kUniform && !head_.proj_images_)
+    return Status::Error(Code::kFailedPrecondition, "sim projector: no patterns loaded");
+  head_.selected_ = what;
+  head_.selected_index_ = index;
+  return Status::Ok();
+}
+
+int SimCamera::DoWidth() const { return head_.rig_.left.width; }
+int SimCamera::DoHeight() const { return head_.rig_.left.height; }
+
+Status SimCamera::DoStart() {
+  if (!head_.configured_) return Status::Error(Code::kFailedPrecondition, "sim camera: not configured");
+  head_.started_ = true;
+  head_.queue_size_ = 0;
+  return Status::Ok();
+}
+
+Status SimCamera::DoStop() {
+  head_.started_ = false;
+  return Status::Ok();
+}
+
+Result<hal::FrameInfo> SimCamera::DoRetrieve(MutableGray8 left, MutableGray8 right, int timeout_ms) {
+  if (!head_.started_) return Status::Error(Code::kFailedPrecondition, "sim camera: not started");
+  if (head_.queue_size_ == 0)
+    return Status::Error(Code::kDeadlineExceeded, "sim camera: no frame within %d ms (trigger not fired?)",
+                         timeout_ms);
+  SimHead::Slot& s = head_.queue_[head_.queue_head_];
+  for (int y = 0; y < left.height; ++y) {
+    std::memcpy(left.row(y), s.left.view().row(y), left.width);
+    std::memcpy(right.row(y), s.right.view().row(y), right.width);
+  }
+  head_.queue_head_ = (head_.queue_head_ + 1) % SimHead::kQueueDepth;
+  --head_.queue_size_;
+  return s.info;
+}
+
+Status SimHead::Configure(const RigConfig& rig, const Scene& scene) {
+  if (rig.left.width != rig.right.width || rig.left.height != rig.right.height)
+    return Status::Error(Code::kInvalidArgument, "sim rig: left %dx%d and right %dx%d differ",
+                         rig.left.width, rig.left.height, rig.right.width, rig.right.height);
+  if (rig.left.width <= 0 || rig.left.width > limits::kMaxImageWidth || rig.left.height <= 0 ||
+      rig.left.height > limits::kMaxImageHeight)
+    return Status::Error(Code::kOutOfRange, "sim rig: camera size %dx%d", rig.left.width, rig.left.height);
+  if (rig.projector.width <= 0 || rig.projector.width > limits::kMaxProjectorWidth ||
+      rig.projector.height <= 0 || rig.projector.height > limits::kMaxProjectorHeight)
+    return Status::Error(Code::kOutOfRange, "sim rig: projector size %dx%d", rig.projector.width,
+                         rig.projector.height);
+  rig_ = rig;
+  scene_ = scene;
+  robot_from_cam_[0] = rig.robot_from_head * rig.head_from_left;
+  robot_from_cam_[1] = rig.robot_from_head * rig.head_from_right;
+  proj_from_robot_ = (rig.robot_from_head * rig.head_from_projector).inverse();
+  const int w = rig.left.width, h = rig.left.height;
+  for (int c = 0; c < 2; ++c) {
+    geom_[c].px = std::make_unique<PixelGeom[]>(static_cast<std::size_t>(w) * h);
+    geom_[c].depth.Allocate(w, h);
+    TraceCamera(c);
+  }
+  render_.Allocate(w, h);
+  blur_tmp_.Allocate(w, h);
+  for (Slot& s : queue_) {
+    s.left.Allocate(w, h);
+    s.right.Allocate(w, h);
+  }
+  // A fixed table of standard normal samples (Box–Muller), indexed at random.
+  constexpr int kTable = 1 << 16;
+  gauss_table_ = std::make_unique<float[]>(kTable);
+  std::uint32_t s = 0x9E3779B9u ^ rig.noise_seed;
+  for (int i = 0; i < kTable; i += 2) {
+    const double u1 = (XorShift(s) + 1.0) / 4294967297.0, u2 = XorShift(s) / 4294967296.0;
+    const double m = std::sqrt(-2.0 * std::log(u1));
+    gauss_table_[i] = static_cast<float>(m * std::cos(2 * M_PI * u2));
+    gauss_table_[i + 1] = static_cast<float>(m * std::sin(2 * M_PI * u2));
+  }
+  configured_ = true;
+  return Status::Ok();
+}
+
+bool SimHead::Lit(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double* cos_i, double* dist,
+                  Eigen::Vector2d* uv) const {
+  const Eigen::Vector3d q = proj_from_robot_ * p;
+  if (q.z() <= 1e-6) return false;
+  const ProjectorModel& pm = rig_.projector;
+  const double u = pm.fx * q.x() / q.z() + pm.cx, v = pm.fy * q.y() / q.z() + pm.cy;
+  if (u < 0 || v < 0 || u > pm.width - 1 || v > pm.height - 1) return false;
+  const Eigen::Vector3d c = proj_from_robot_.inverse().translation();
+  const Eigen::Vector3d to_p = p - c;
+  const double d = to_p.norm();
+  const Eigen::Vector3d dir = to_p / d;
+  const double ci = -n.dot(dir);
+  if (ci <= 0) return false;
+  if (scene_.Intersect(c, dir, 1e-6, d - 1e-3 - 1e-7 * d, nullptr)) return false;  // shadow
+  *cos_i = ci;
+  *dist = d;
+  *uv = {u, v};
+  return true;
+}
+
+void SimHead::TraceCamera(int cam) {
+  const CameraModel& m = cam == 0 ? rig_.left : rig_.right;
+  const Eigen::Isometry3d& T = robot_from_cam_[cam];
+  const Eigen::Vector3d origin = T.translation();
+  const Radiometry& rad = rig_.radiometry;
+  for (int y = 0; y < m.height; ++y) {
+    for (int x = 0; x < m.width; ++x) {
+      PixelGeom& g = geom_[cam].px[static_cast<std::size_t>(y) * m.width + x];
+      g = {-1.f, -1.f, 0.f, 0.f};
+      geom_[cam].depth.view().at(x, y) = 0.f;
+      const Eigen::Vector3d ray = m.Ray({static_cast<double>(x), static_cast<double>(y)});
+      const Eigen::Vector3d dir = (T.linear() * ray).normalized();
+      Hit hit;
+      if (!scene_.Intersect(origin, dir, 1e-6, 1e6, &hit)) continue;
+      const Eigen::Vector3d p = origin + hit.t * dir;
+      geom_[cam].depth.view().at(x, y) = static_cast<float>(hit.t / ray.norm());
+      const Material& mat = scene_.object(hit.object).material;
+      g.k_amb = static_cast<float>(mat.albedo * rad.ambient);
+      double cos_i = 0, dist = 0;
+      Eigen::Vector2d uv;
+      if (!Lit(p, hit.normal, &cos_i, &dist, &uv)) continue;
+      const double falloff = (rad.reference_mm * rad.reference_mm) / (dist * dist);
+      const Eigen::Vector3d l = (proj_from_robot_.inverse().translation() - p).normalized();
+      const Eigen::Vector3d v = -dir;
+      const Eigen::Vector3d hv = (l + v).normalized();
+      const double spec = std::pow(std::max(0.0, hit.normal.dot(hv)), mat.shininess);
+      g.u = static_cast<float>(uv.x());
+      g.v = static_cast<float>(uv.y());
+      g.k_proj = static_cast<float>(falloff * (mat.albedo * cos_i + mat.specular * spec));
+    }
+  }
+}
+
+void SimHead::Render(int cam, std::uint32_t seq, MutableGray8 out) {
+  const Radiometry& rad = rig_.radiometry;
+  const int w = rig_.left.width, h = rig_.left.height;
+  const Image<float>* src = nullptr;
+  if (selected_ == hal::Illumination::kPattern) src = &proj_images_[selected_index_];
+  if (selected_ == hal::Illumination::kUniform) src = &proj_images_[pattern_count_];
+  const float gain = static_cast<float>(rad.gain_dn);
+  const float dark = static_cast<float>(rad.dark_dn);
+  ImageView<float> img = render_.view();
+  const PixelGeom* g = geom_[cam].px.get();
+  const int pw = rig_.projector.width, ph = rig_.projector.height;
+  for (int y = 0; y < h; ++y) {
+    float* r = img.row(y);
+    for (int x = 0; x < w; ++x, ++g) {
+      float radiance = g->k_amb;
+      if (src && g->u >= 0) {
+        const int x0 = std::min(static_cast<int>(g->u), pw - 2);
+        const int y0 = std::min(static_cast<int>(g->v), ph - 2);
+        const float ax = g->u - x0, ay = g->v - y0;
+        const float* p0 = src->data() + static_cast<std::size_t>(y0) * pw + x0;
+        const float* p1 = p0 + pw;
+        const float e = (1 - ay) * ((1 - ax) * p0[0] + ax * p0[1]) + ay * ((1 - ax) * p1[0] + ax * p1[1]);
+        radiance += g->k_proj * e;
+      }
+      r[x] = gain * radiance + dark;
+    }
+  }
+  GaussianBlur(img, blur_tmp_.view(), rad.blur_sigma_px);
+  std::uint32_t s = 0x2545F491u ^ (rig_.noise_seed * 2654435761u) ^ (seq * 40503u + cam * 977u + 1u);
+  if (s == 0) s = 1;
+  const float read2 = static_cast<float>(rad.read_noise_dn * rad.read_noise_dn);
+  const float inv_e = static_cast<float>(1.0 / rad.electrons_per_dn);
+  for (int y = 0; y < h; ++y) {
+    const float* r = img.row(y);
+    std::uint8_t* o = out.row(y);
+    for (int x = 0; x < w; ++x) {
+      const float signal = r[x];
+      const float sigma = std::sqrt(read2 + std::max(0.f, signal - dark) * inv_e);
+      const float v = signal + sigma * gauss_table_[XorShift(s) >> 16];
+      o[x] = static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+    }
+  }
+}
+
+void SimHead::Expose() {
+  if (!started_) {
+    ++ignored_triggers_;
+    return;
+  }
+  if (queue_size_ == kQueueDepth) {  // overrun: the oldest pair is lost, as in a V4L2 queue
+    queue_head_ = (queue_head_ + 1) % kQueueDepth;
+    --queue_size_;
+    ++dropped_;
+  }
+  Slot& s = queue_[(queue_head_ + queue_size_) % kQueueDepth];
+  const std::uint32_t seq = sequence_++;
+  Render(0, seq, s.left.view());
+  Render(1, seq, s.right.view());
+  s.info.sequence = seq;
+  s.info.timestamp_ns = static_cast<std::uint64_t>(seq * rig_.radiometry.frame_period_ms * 1e6);
+  ++queue_size_;
+}
+
+SimHead::Truth SimHead::TraceLeftRay(const Eigen::Vector3d& dir_left) const {
+  Truth t;
+  const Eigen::Isometry3d& T = robot_from_cam_[0];
+  const Eigen::Vector3d origin = T.translation();
+  const Eigen::Vector3d dir = (T.linear() * dir_left).normalized();
+  Hit hit;
+  if (!scene_.Intersect(origin, dir, 1e-6, 1e6, &hit)) return t;
+  const Eigen::Vector3d p = origin + hit.t * dir;
+  t.hit = true;
+  t.point_left = T.inverse() * p;
+  double ci, d;
+  Eigen::Vector2d uv;
+  t.lit = Lit(p, hit.normal, &ci, &d, &uv);
+  // Right camera: inside its image, facing it, and nothing in between.
+  const Eigen::Vector3d pr = robot_from_cam_[1].inverse() * p;
+  if (pr.z() > 0) {
+    const Eigen::Vector2d px = rig_.right.Project(pr);
+    const Eigen::Vector3d c = robot_from_cam_[1].translation();
+    const double dist = (p - c).norm();
+    const Eigen::Vector3d rd = (p - c) / dist;
+    t.seen_by_right = px.x() >= 0 && px.y() >= 0 && px.x() <= rig_.right.width - 1 &&
+                      px.y() <= rig_.right.height - 1 && hit.normal.dot(rd) < 0 &&
+                      !scene_.Intersect(c, rd, 1e-6, dist - 1e-3 - 1e-7 * dist, nullptr);
+  }
+  return t;
+}
+
+}  // namespace seamhead::sim
