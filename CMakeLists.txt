@@ -21,6 +21,7 @@ endif()
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 find_package(yaml-cpp REQUIRED)
+find_package(Threads REQUIRED)
 
 # algo/: pure algorithms, no I/O, no HAL.
 add_library(seamhead_algo STATIC
@@ -43,13 +44,14 @@ target_link_libraries(seamhead_hal_replay PUBLIC seamhead_algo)
 # firmware/: scan engine, configuration, composition roots, CLI.
 add_library(seamhead_fw STATIC
   firmware/scan_engine.cpp
+  firmware/thread_pool.cpp
   firmware/yaml_reader.cpp
   firmware/config_files.cpp
   firmware/rectification.cpp
   firmware/outputs.cpp
   firmware/sim_system.cpp
   firmware/replay_system.cpp)
-target_link_libraries(seamhead_fw PUBLIC seamhead_hal_sim seamhead_hal_replay yaml-cpp ${OpenCV_LIBS})
+target_link_libraries(seamhead_fw PUBLIC seamhead_hal_sim seamhead_hal_replay yaml-cpp Threads::Threads ${OpenCV_LIBS})
 target_include_directories(seamhead_fw PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 add_executable(seamhead firmware/main.cpp)

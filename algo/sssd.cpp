@@ -5,13 +5,136 @@
 #include <cmath>
 #include <cstring>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "config/limits.h"
+
+// Hot loops get an AVX2 clone next to the baseline one, picked at load time.
+#if defined(__x86_64__) && !defined(__clang__)
+#define SH_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define SH_CLONES
+#endif
 
 namespace seamhead {
 namespace {
 
-constexpr float kNormScale = 64.0f;  // normalized intensity unit: 1 sigma = 64
+constexpr float kNormScale = 64.0f;  // normalized intensity unit: 1 deviation = 64
 constexpr std::int32_t kInfCost = INT32_MAX;
+
+// c[i] = sum_p a[2p] * r[p][2i] + a[2p+1] * r[p][2i+1], i in [0, n), n % 16 == 0.
+using CorrelateFn = void (*)(const std::int16_t* a, const std::int16_t* const* r, int pairs, int n,
+                             std::int32_t* c);
+
+void CorrelateScalar(const std::int16_t* a, const std::int16_t* const* r, int pairs, int n, std::int32_t* c) {
+  for (int i = 0; i < n; ++i) c[i] = 0;
+  for (int p = 0; p < pairs; ++p) {
+    const std::int32_t a0 = a[2 * p], a1 = a[2 * p + 1];
+    const std::int16_t* rp = r[p];
+    for (int i = 0; i < n; ++i) c[i] += a0 * rp[2 * i] + a1 * rp[2 * i + 1];
+  }
+}
+
+#if defined(__x86_64__)
+void CorrelateSse2(const std::int16_t* a, const std::int16_t* const* r, int pairs, int n, std::int32_t* c) {
+  for (int i = 0; i < n; i += 4) {
+    __m128i acc = _mm_setzero_si128();
+    for (int p = 0; p < pairs; ++p) {
+      std::int32_t pair;
+      std::memcpy(&pair, a + 2 * p, sizeof pair);
+      const __m128i rv = _mm_loadu_si128(reinterpret_cast<const __m128i*>(r[p] + 2 * i));
+      acc = _mm_add_epi32(acc, _mm_madd_epi16(_mm_set1_epi32(pair), rv));
+    }
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(c + i), acc);
+  }
+}
+
+__attribute__((target("avx2"))) void CorrelateAvx2(const std::int16_t* a, const std::int16_t* const* r,
+                                                     int pairs, int n, std::int32_t* c) {
+  for (int i = 0; i < n; i += 16) {
+    __m256i acc0 = _mm256_setzero_si256(), acc1 = _mm256_setzero_si256();
+    for (int p = 0; p < pairs; ++p) {
+      std::int32_t pair;
+      std::memcpy(&pair, a + 2 * p, sizeof pair);
+      const __m256i av = _mm256_set1_epi32(pair);
+      const std::int16_t* rp = r[p] + 2 * i;
+      acc0 = _mm256_add_epi32(acc0, _mm256_madd_epi16(av, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rp))));
+      acc1 = _mm256_add_epi32(acc1,
+                              _mm256_madd_epi16(av, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rp + 16))));
+    }
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(c + i), acc0);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(c + i + 8), acc1);
+  }
+}
+#endif
+
+CorrelateFn PickCorrelate() {
+#if defined(__x86_64__)
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx2")) return CorrelateAvx2;
+  return CorrelateSse2;
+#else
+  return CorrelateScalar;
+#endif
+}
+
+const CorrelateFn kCorrelate = PickCorrelate();
+
+SH_CLONES void RowStats(const std::uint8_t* __restrict v, std::int32_t* __restrict sum, std::int32_t* __restrict sum2,
+                        std::int32_t* __restrict lo, std::int32_t* __restrict hi, int w) {
+  for (int x = 0; x < w; ++x) {
+    const std::int32_t a = v[x];
+    sum[x] += a;
+    sum2[x] += a * a;
+    lo[x] = std::min(lo[x], a);
+    hi[x] = std::max(hi[x], a);
+  }
+}
+
+// q = round((v - mean) * scale) * on, written with a stride; energy += q^2.
+void NormalizeRow(const std::uint8_t* __restrict v, const float* __restrict mean, const float* __restrict scale,
+                  float on, std::int16_t* __restrict dst, std::ptrdiff_t step, std::int32_t* __restrict energy,
+                  int w) {
+  for (int x = 0; x < w; ++x) {
+    float f = (static_cast<float>(v[x]) - mean[x]) * scale[x] * on;
+    f = std::clamp(f, -32000.0f, 32000.0f);
+    const std::int32_t q = static_cast<std::int32_t>(f + (f >= 0.0f ? 0.5f : -0.5f));
+    dst[x * step] = static_cast<std::int16_t>(q);
+    energy[x] += q * q;
+  }
+}
+
+SH_CLONES void Sub(std::int32_t* __restrict acc, const std::int32_t* __restrict sub, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) acc[i] -= sub[i];
+}
+
+SH_CLONES void Add(std::int32_t* __restrict acc, const std::int32_t* __restrict add, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) acc[i] += add[i];
+}
+
+// cost[i] = e + er[i] - 2 acc[i]; returns the minimum.
+SH_CLONES std::int32_t Costs(std::int32_t e, const std::int32_t* __restrict er, const std::int32_t* __restrict acc,
+                             std::int32_t* __restrict cost, int n) {
+  std::int32_t best = kInfCost;
+  for (int i = 0; i < n; ++i) {
+    const std::int32_t c = e + er[i] - 2 * acc[i];
+    cost[i] = c;
+    best = std::min(best, c);
+  }
+  return best;
+}
+
+// Right-image winner take all, reversed index: rb[i] = min(rb[i], cost[i]).
+SH_CLONES void RightBest(const std::int32_t* __restrict cost, std::int32_t* __restrict rb, std::int32_t* __restrict rd,
+                         int first, int n) {
+  for (int i = 0; i < n; ++i) {
+    const bool better = cost[i] < rb[i];
+    rb[i] = better ? cost[i] : rb[i];
+    rd[i] = better ? first + i : rd[i];
+  }
+}
 
 // Separable box sum of radius r over an int32 image; pixels closer than r to
 // the border get 0 (they are never matched).
@@ -30,267 +153,273 @@ void BoxSum(const std::int32_t* in, std::int32_t* tmp, std::int32_t* out, int w,
   for (std::size_t i = 0, n = static_cast<std::size_t>(w) * h; i < n; ++i) out[i] = 0;
   for (int y = r; y + r < h; ++y) {
     std::int32_t* dst = out + static_cast<std::size_t>(y) * w;
-    for (int dy = -r; dy <= r; ++dy) {
-      const std::int32_t* src = tmp + static_cast<std::size_t>(y + dy) * w;
-      for (int x = 0; x < w; ++x) dst[x] += src[x];
-    }
+    for (int dy = -r; dy <= r; ++dy) Add(dst, tmp + static_cast<std::size_t>(y + dy) * w, w);
   }
 }
 
 }  // namespace
 
-Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdConfig& c) {
-  if (width < 16 || height < 16 || width > limits::kMaxImageWidth ||
-      height > limits::kMaxImageHeight)
-    return Status::Error(Code::kOutOfRange, "matcher: image %dx%d outside 16..%dx%d", width,
-                         height, limits::kMaxImageWidth, limits::kMaxImageHeight);
+Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdConfig& c, int bands) {
+  if (width < 16 || height < 16 || width > limits::kMaxImageWidth || height > limits::kMaxImageHeight)
+    return Status::Error(Code::kOutOfRange, "matcher: image %dx%d outside 16..%dx%d", width, height,
+                         limits::kMaxImageWidth, limits::kMaxImageHeight);
   if (max_frames < 2 || max_frames > limits::kMaxPatternFrames)
-    return Status::Error(Code::kOutOfRange, "matcher: %d frames, need 2..%d", max_frames,
-                         limits::kMaxPatternFrames);
+    return Status::Error(Code::kOutOfRange, "matcher: %d frames, need 2..%d", max_frames, limits::kMaxPatternFrames);
   if (c.window_radius < 0 || c.window_radius > limits::kMaxWindowRadius)
-    return Status::Error(Code::kOutOfRange, "matcher.window_radius = %d, must be 0..%d",
-                         c.window_radius, limits::kMaxWindowRadius);
+    return Status::Error(Code::kOutOfRange, "matcher.window_radius = %d, must be 0..%d", c.window_radius,
+                         limits::kMaxWindowRadius);
   if (c.num_disparities < 3 || c.num_disparities > limits::kMaxDisparities)
-    return Status::Error(Code::kOutOfRange, "matcher: %d disparities, must be 3..%d",
-                         c.num_disparities, limits::kMaxDisparities);
+    return Status::Error(Code::kOutOfRange, "matcher: %d disparities, must be 3..%d", c.num_disparities,
+                         limits::kMaxDisparities);
   if (c.min_disparity <= -width || c.min_disparity >= width)
-    return Status::Error(Code::kOutOfRange, "matcher: min disparity %d outside +-width",
-                         c.min_disparity);
+    return Status::Error(Code::kOutOfRange, "matcher: min disparity %d outside +-width", c.min_disparity);
+  if (c.normalize_radius > limits::kMaxWindowRadius)
+    return Status::Error(Code::kOutOfRange, "matcher.normalize_radius = %d, must be -1..%d", c.normalize_radius,
+                         limits::kMaxWindowRadius);
+  if (bands < 1 || bands > 64) return Status::Error(Code::kOutOfRange, "matcher: %d bands, must be 1..64", bands);
   config_ = c;
   width_ = width;
   height_ = height;
   max_frames_ = max_frames;
-  const int d = c.num_disparities;
+  const int max_pairs = (max_frames + 1) / 2;
+  nd_pad_ = (c.num_disparities + 15) / 16 * 16;
   margin_ = std::max(0, -c.min_disparity) + 1;
-  rrow_ = margin_ + width + std::max(0, c.min_disparity + d) + 1;
+  rrow_ = margin_ + width + std::max(0, c.min_disparity + nd_pad_) + 1;
   const std::size_t px = static_cast<std::size_t>(width) * height;
-  nl_ = std::make_unique<std::int16_t[]>(px * max_frames);
-  nr_ = std::make_unique<std::int16_t[]>(static_cast<std::size_t>(rrow_) * height * max_frames);
-  el_ = std::make_unique<std::int32_t[]>(px);
-  er_ = std::make_unique<std::int32_t[]>(px);
-  elw_ = std::make_unique<std::int32_t[]>(px);
-  erw_ = std::make_unique<std::int32_t[]>(px);
-  tmp_ = std::make_unique<std::int32_t[]>(px);
-  var_ = std::make_unique<float[]>(px);
-  varw_ = std::make_unique<float[]>(px);
-  fmean_ = std::make_unique<float[]>(px);
-  flag_l_ = std::make_unique<std::uint8_t[]>(px);
-  flag_r_ = std::make_unique<std::uint8_t[]>(px);
+  nl_ = std::make_unique<std::int16_t[]>(px * 2 * max_pairs);
+  nr_ = std::make_unique<std::int16_t[]>(static_cast<std::size_t>(rrow_) * 2 * height * max_pairs);
+  for (int cam = 0; cam < 2; ++cam) {
+    energy_[cam] = std::make_unique<std::int32_t[]>(px);
+    energy_w_[cam] = std::make_unique<std::int32_t[]>(px);
+    flag_[cam] = std::make_unique<std::uint8_t[]>(px);
+    var_[cam] = std::make_unique<float[]>(px);
+    mean_[cam] = std::make_unique<float[]>(px);
+    tmpf_[cam] = std::make_unique<float[]>(px);
+    tmpi_[cam] = std::make_unique<std::int32_t[]>(px);
+    rowbuf_[cam] = std::make_unique<std::int32_t[]>(4 * static_cast<std::size_t>(width));
+  }
+  erw_rev_ = std::make_unique<std::int32_t[]>(px);
   const int rows = 2 * c.window_radius + 1;
-  ring_ = std::make_unique<std::int32_t[]>(static_cast<std::size_t>(rows) * width * d);
-  colsum_ = std::make_unique<std::int32_t[]>(static_cast<std::size_t>(width) * d);
-  acc_ = std::make_unique<std::int32_t[]>(d);
-  cost_ = std::make_unique<std::int32_t[]>(d);
-  rbest_ = std::make_unique<std::int32_t[]>(width);
-  rdisp_ = std::make_unique<std::int32_t[]>(width);
-  ldisp_ = std::make_unique<std::int32_t[]>(width);
+  const int out_rows = std::max(1, height - 2 * c.window_radius);
+  band_count_ = std::min(bands, out_rows);
+  bands_ = std::make_unique<Band[]>(band_count_);
+  for (int b = 0; b < band_count_; ++b) {
+    Band& band = bands_[b];
+    band.y0 = c.window_radius + out_rows * b / band_count_;
+    band.y1 = c.window_radius + out_rows * (b + 1) / band_count_;
+    band.ring = std::make_unique<std::int32_t[]>(static_cast<std::size_t>(rows) * width * nd_pad_);
+    band.colsum = std::make_unique<std::int32_t[]>(static_cast<std::size_t>(width) * nd_pad_);
+    band.acc = std::make_unique<std::int32_t[]>(nd_pad_);
+    band.cost = std::make_unique<std::int32_t[]>(nd_pad_);
+    band.rbest = std::make_unique<std::int32_t[]>(width);
+    band.rdisp = std::make_unique<std::int32_t[]>(width);
+    band.ldisp = std::make_unique<std::int32_t[]>(width);
+  }
   return Status::Ok();
 }
 
-void SssdMatcher::Normalize(std::span<const Gray8> frames, bool right, MatchStats* stats) {
-  const int n = frames_;
+void SssdMatcher::NormalizeTask(void* self, int camera) { static_cast<SssdMatcher*>(self)->Normalize(camera); }
+void SssdMatcher::BandTask(void* self, int band) {
+  SssdMatcher* m = static_cast<SssdMatcher*>(self);
+  m->MatchBand(m->bands_[band]);
+}
+
+void SssdMatcher::Normalize(int cam) {
+  const std::span<const Gray8> frames = in_[cam];
+  const int n = frames_, fp = 2 * pairs_;
   const int w = width_, h = height_;
-  std::uint8_t* flags = right ? flag_r_.get() : flag_l_.get();
-  std::int32_t* energy = right ? er_.get() : el_.get();
-  float* var = var_.get();
-  float* mean = fmean_.get();
-  // Pass 1: temporal mean, variance and validity of every pixel.
+  std::uint8_t* flags = flag_[cam].get();
+  float* var = var_[cam].get();
+  float* mean = mean_[cam].get();
+  MatchStats& st = prep_stats_[cam];
+  st = MatchStats{};
+  // Pass 1: temporal mean, variance and validity of every pixel, a row at a
+  // time with frames in the outer loop so the inner loops vectorize.
+  std::int32_t* sum = rowbuf_[cam].get();
+  std::int32_t* sum2 = sum + w;
+  std::int32_t* lo = sum2 + w;
+  std::int32_t* hi = lo + w;
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
-      int sum = 0, sum2 = 0, lo = 255, hi = 0;
-      for (int t = 0; t < n; ++t) {
-        const int v = frames[t].row(y)[x];
-        sum += v;
-        sum2 += v * v;
-        lo = std::min(lo, v);
-        hi = std::max(hi, v);
-      }
-      const std::size_t p = static_cast<std::size_t>(y) * w + x;
+      sum[x] = sum2[x] = 0;
+      lo[x] = 255;
+      hi[x] = 0;
+    }
+    for (int t = 0; t < n; ++t) RowStats(frames[t].row(y), sum, sum2, lo, hi, w);
+    const std::size_t row = static_cast<std::size_t>(y) * w;
+    const float inv_n = 1.0f / n;
+    for (int x = 0; x < w; ++x) {
       std::uint8_t flag = 0;
-      if (hi >= config_.saturation_dn) flag = 2;
-      else if (hi - lo < config_.min_swing_dn) flag = 1;
-      flags[p] = flag;
-      mean[p] = static_cast<float>(sum) / n;
-      var[p] = flag == 0 ? std::max(0.0f, static_cast<float>(sum2) / n - mean[p] * mean[p]) : 0.0f;
-      if (stats && !right) {
-        if (flag == 1) ++stats->unlit;
-        if (flag == 2) ++stats->saturated;
-      }
+      if (hi[x] >= config_.saturation_dn) flag = 2;
+      else if (hi[x] - lo[x] < config_.min_swing_dn) flag = 1;
+      flags[row + x] = flag;
+      const float m = static_cast<float>(sum[x]) * inv_n;
+      mean[row + x] = m;
+      var[row + x] = flag == 0 ? std::max(0.0f, static_cast<float>(sum2[x]) * inv_n - m * m) : 0.0f;
+      st.unlit += flag == 1;
+      st.saturated += flag == 2;
     }
   }
-  // Pass 2: the deviation that normalizes each pixel.
+  // Pass 2: the deviation that normalizes each pixel: its own, or the mean
+  // variance over the valid pixels of its (2k+1)^2 neighbourhood (separable).
   const int k = config_.normalize_radius;
-  float* dev = varw_.get();
-  if (k < 0) {
-    for (std::size_t p = 0, np = static_cast<std::size_t>(w) * h; p < np; ++p) dev[p] = var[p];
-  } else {
-    // Mean variance over the valid pixels of the (2k+1)^2 neighbourhood.
+  if (k >= 0) {
+    float* hs = tmpf_[cam].get();
+    std::int32_t* hc = tmpi_[cam].get();
     for (int y = 0; y < h; ++y) {
+      const std::size_t row = static_cast<std::size_t>(y) * w;
       for (int x = 0; x < w; ++x) {
-        const std::size_t p = static_cast<std::size_t>(y) * w + x;
-        if (flags[p] != 0) {
-          dev[p] = 0;
-          continue;
+        float s = 0;
+        int c = 0;
+        for (int xx = std::max(0, x - k); xx <= std::min(w - 1, x + k); ++xx) {
+          s += var[row + xx];
+          c += flags[row + xx] == 0;
         }
+        hs[row + x] = s;
+        hc[row + x] = c;
+      }
+    }
+    for (int y = 0; y < h; ++y) {
+      const std::size_t row = static_cast<std::size_t>(y) * w;
+      for (int x = 0; x < w; ++x) {
         float s = 0;
         int c = 0;
         for (int yy = std::max(0, y - k); yy <= std::min(h - 1, y + k); ++yy) {
-          const std::size_t row = static_cast<std::size_t>(yy) * w;
-          for (int xx = std::max(0, x - k); xx <= std::min(w - 1, x + k); ++xx) {
-            if (flags[row + xx] != 0) continue;
-            s += var[row + xx];
-            ++c;
-          }
+          s += hs[static_cast<std::size_t>(yy) * w + x];
+          c += hc[static_cast<std::size_t>(yy) * w + x];
         }
-        dev[p] = s / c;
+        var[row + x] = flags[row + x] == 0 && c > 0 ? s / c : 0.0f;
       }
     }
   }
-  // Pass 3: normalized values in fixed point.
+  // Pass 3: normalized values in fixed point, and their energy.
+  std::int32_t* energy = energy_[cam].get();
+  float* scale = tmpf_[cam].get();  // one row of scales (pass 2 is done with it)
   for (int y = 0; y < h; ++y) {
+    const std::size_t row = static_cast<std::size_t>(y) * w;
     for (int x = 0; x < w; ++x) {
-      const std::size_t p = static_cast<std::size_t>(y) * w + x;
-      const float scale = (flags[p] == 0 && dev[p] > 0.0f) ? kNormScale / std::sqrt(dev[p]) : 0.0f;
-      std::int32_t e = 0;
-      for (int t = 0; t < n; ++t) {
-        const float v = (frames[t].row(y)[x] - mean[p]) * scale;
-        const std::int16_t q = static_cast<std::int16_t>(std::clamp(std::lround(v), -32000L, 32000L));
-        e += static_cast<std::int32_t>(q) * q;
-        if (right) {
-          nr_[(static_cast<std::size_t>(t) * h + y) * rrow_ + margin_ + (w - 1 - x)] = q;
-        } else {
-          nl_[p * n + t] = q;
-        }
-      }
-      energy[p] = e;
+      scale[x] = (flags[row + x] == 0 && var[row + x] > 0.0f) ? kNormScale / std::sqrt(var[row + x]) : 0.0f;
+      energy[row + x] = 0;
     }
+    for (int t = 0; t < fp; ++t) {
+      const std::uint8_t* src = frames[t < n ? t : 0].row(y);
+      const float on = t < n ? 1.0f : 0.0f;
+      std::int16_t* dst;
+      std::ptrdiff_t step;
+      if (cam == 1) {  // reversed row of pair plane t/2, element (t & 1) of each pair
+        dst = &nr_[((static_cast<std::size_t>(t / 2) * h + y) * rrow_ + margin_ + (w - 1)) * 2 + (t & 1)];
+        step = -2;
+      } else {
+        dst = &nl_[row * fp + t];
+        step = fp;
+      }
+      NormalizeRow(src, mean + row, scale, on, dst, step, energy + row, w);
+    }
+  }
+  BoxSum(energy, tmpi_[cam].get(), energy_w_[cam].get(), w, h, config_.window_radius);
+  if (cam == 1) {
+    const std::int32_t* erw = energy_w_[1].get();
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        erw_rev_[static_cast<std::size_t>(y) * w + (w - 1 - x)] = erw[static_cast<std::size_t>(y) * w + x];
   }
 }
 
 // Per-pixel correlation sum_t nL(x,y,t) * nR(x-d,y,t) for every x and d of row y.
 void SssdMatcher::CorrelateRow(int y, std::int32_t* out) const {
-  const int n = frames_, w = width_, nd = config_.num_disparities;
+  const int w = width_, fp = 2 * pairs_;
+  const std::uint8_t* fl = flag_[0].get() + static_cast<std::size_t>(y) * w;
+  const std::int16_t* rows[limits::kMaxPatternFrames / 2 + 1];
   for (int x = 0; x < w; ++x) {
-    std::int32_t* c = out + static_cast<std::size_t>(x) * nd;
-    for (int i = 0; i < nd; ++i) c[i] = 0;
-    const std::int16_t* a = &nl_[(static_cast<std::size_t>(y) * w + x) * n];
-    const int base = margin_ + (w - 1 - x) + config_.min_disparity;
-    for (int t = 0; t < n; ++t) {
-      const std::int32_t at = a[t];
-      if (at == 0) continue;
-      const std::int16_t* r = &nr_[(static_cast<std::size_t>(t) * height_ + y) * rrow_ + base];
-      for (int i = 0; i < nd; ++i) c[i] += at * static_cast<std::int32_t>(r[i]);
+    std::int32_t* c = out + static_cast<std::size_t>(x) * nd_pad_;
+    if (fl[x] != 0) {
+      std::memset(c, 0, sizeof(std::int32_t) * nd_pad_);
+      continue;
     }
+    const int base = margin_ + (w - 1 - x) + config_.min_disparity;
+    for (int p = 0; p < pairs_; ++p)
+      rows[p] = &nr_[((static_cast<std::size_t>(p) * height_ + y) * rrow_ + base) * 2];
+    kCorrelate(&nl_[(static_cast<std::size_t>(y) * w + x) * fp], rows, pairs_, nd_pad_, c);
   }
 }
 
-Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> right,
-                          ImageView<float> disparity, MatchStats* stats) {
-  if (!nl_) return Status::Error(Code::kFailedPrecondition, "matcher not configured");
-  if (left.size() != right.size())
-    return Status::Error(Code::kInvalidArgument, "matcher: %zu left frames but %zu right",
-                         left.size(), right.size());
-  if (left.size() < 2 || static_cast<int>(left.size()) > max_frames_)
-    return Status::Error(Code::kOutOfRange, "matcher: %zu frames, configured for 2..%d",
-                         left.size(), max_frames_);
-  for (std::size_t t = 0; t < left.size(); ++t) {
-    if (left[t].width != width_ || left[t].height != height_ || right[t].width != width_ ||
-        right[t].height != height_)
-      return Status::Error(Code::kInvalidArgument, "matcher: frame %zu is not %dx%d", t, width_,
-                           height_);
-  }
-  if (disparity.width != width_ || disparity.height != height_)
-    return Status::Error(Code::kInvalidArgument, "matcher: disparity image is not %dx%d", width_,
-                         height_);
-  MatchStats local;
-  MatchStats& st = stats ? *stats : local;
-  st = MatchStats{};
-  frames_ = static_cast<int>(left.size());
+void SssdMatcher::MatchBand(Band& band) {
   const int w = width_, h = height_, r = config_.window_radius, nd = config_.num_disparities;
   const int dmin = config_.min_disparity;
-
-  std::memset(nr_.get(), 0, sizeof(std::int16_t) * static_cast<std::size_t>(rrow_) * h * frames_);
-  Normalize(left, false, &st);
-  Normalize(right, true, &st);
-  BoxSum(el_.get(), tmp_.get(), elw_.get(), w, h, r);
-  BoxSum(er_.get(), tmp_.get(), erw_.get(), w, h, r);
-
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) disparity.row(y)[x] = kInvalidDisparity;
-
   const int rows = 2 * r + 1;
-  const std::size_t row_elems = static_cast<std::size_t>(w) * nd;
-  std::int32_t* colsum = colsum_.get();
+  const std::size_t row_elems = static_cast<std::size_t>(w) * nd_pad_;
+  std::int32_t* colsum = band.colsum.get();
+  std::int32_t* acc = band.acc.get();
+  std::int32_t* cost = band.cost.get();
+  std::int32_t* rbest = band.rbest.get();
+  std::int32_t* rdisp = band.rdisp.get();
+  std::int32_t* ldisp = band.ldisp.get();
+  MatchStats& st = band.stats;
+  st = MatchStats{};
   std::memset(colsum, 0, sizeof(std::int32_t) * row_elems);
-  std::int32_t* acc = acc_.get();
-  std::int32_t* cost = cost_.get();
-
-  for (int yin = 0; yin < h; ++yin) {
-    std::int32_t* slot = ring_.get() + static_cast<std::size_t>(yin % rows) * row_elems;
-    if (yin >= rows)
-      for (std::size_t i = 0; i < row_elems; ++i) colsum[i] -= slot[i];
+  const int first_in = band.y0 - r;
+  for (int yin = first_in; yin < band.y1 + r && yin < h; ++yin) {
+    const int count = yin - first_in;
+    std::int32_t* slot = band.ring.get() + static_cast<std::size_t>(count % rows) * row_elems;
+    if (count >= rows) {
+      // Replace the row leaving the window with the one entering it.
+      Sub(colsum, slot, row_elems);
+    }
     CorrelateRow(yin, slot);
-    for (std::size_t i = 0; i < row_elems; ++i) colsum[i] += slot[i];
-    if (yin < 2 * r) continue;
+    Add(colsum, slot, row_elems);
+    if (count < 2 * r) continue;
     const int y = yin - r;  // output row: window rows y-r .. y+r are summed
 
-    const std::int32_t* elw = elw_.get() + static_cast<std::size_t>(y) * w;
-    const std::int32_t* erw = erw_.get() + static_cast<std::size_t>(y) * w;
-    const std::uint8_t* fl = flag_l_.get() + static_cast<std::size_t>(y) * w;
-    const std::uint8_t* fr = flag_r_.get() + static_cast<std::size_t>(y) * w;
+    const std::int32_t* elw = energy_w_[0].get() + static_cast<std::size_t>(y) * w;
+    const std::int32_t* erw_rev = erw_rev_.get() + static_cast<std::size_t>(y) * w;
+    const std::uint8_t* fl = flag_[0].get() + static_cast<std::size_t>(y) * w;
+    const std::uint8_t* fr = flag_[1].get() + static_cast<std::size_t>(y) * w;
     for (int x = 0; x < w; ++x) {
-      rbest_[x] = kInfCost;
-      rdisp_[x] = -1;
-      ldisp_[x] = -1;
+      rbest[x] = kInfCost;
+      rdisp[x] = -1;
+      ldisp[x] = -1;
     }
-    for (int i = 0; i < nd; ++i) acc[i] = 0;
-    for (int x = 0; x < 2 * r; ++x)
-      for (int i = 0; i < nd; ++i) acc[i] += colsum[static_cast<std::size_t>(x) * nd + i];
-    float* out = disparity.row(y);
+    std::memset(acc, 0, sizeof(std::int32_t) * nd_pad_);
+    for (int x = 0; x < 2 * r; ++x) Add(acc, colsum + static_cast<std::size_t>(x) * nd_pad_, nd_pad_);
+    float* out = out_.row(y);
     for (int x = r; x + r < w; ++x) {
-      const std::int32_t* add = colsum + static_cast<std::size_t>(x + r) * nd;
-      for (int i = 0; i < nd; ++i) acc[i] += add[i];
-      // Costs for every disparity; right positions outside the matchable
-      // band are infinite.
+      Add(acc, colsum + static_cast<std::size_t>(x + r) * nd_pad_, nd_pad_);
+      // Candidates whose right pixel x - d has a whole window inside the image.
+      const int i0 = std::max(0, x - dmin - (w - 1 - r));
+      const int i1 = std::min(nd - 1, x - dmin - r);
+      const int kbase = (w - 1 - x) + dmin;  // reversed right index of candidate 0
       int best = -1;
       std::int32_t best_cost = kInfCost;
-      for (int i = 0; i < nd; ++i) {
-        const int xr = x - (dmin + i);
-        if (xr < r || xr + r >= w) {
-          cost[i] = kInfCost;
-          continue;
-        }
-        const std::int32_t c = elw[x] + erw[xr] - 2 * acc[i];
-        cost[i] = c;
-        if (c < best_cost) {
-          best_cost = c;
-          best = i;
-        }
-        if (c < rbest_[xr]) {
-          rbest_[xr] = c;
-          rdisp_[xr] = i;
-        }
+      if (i0 <= i1) {
+        best_cost = Costs(elw[x], erw_rev + kbase + i0, acc + i0, cost + i0, i1 - i0 + 1);
+        for (int i = i0; i <= i1; ++i)
+          if (cost[i] == best_cost) {
+            best = i;
+            break;
+          }
+        RightBest(cost + i0, rbest + kbase + i0, rdisp + kbase + i0, i0, i1 - i0 + 1);
       }
-      const std::int32_t* sub = colsum + static_cast<std::size_t>(x - r) * nd;
-      for (int i = 0; i < nd; ++i) acc[i] -= sub[i];
-      ldisp_[x] = best;
+      Sub(acc, colsum + static_cast<std::size_t>(x - r) * nd_pad_, nd_pad_);
       if (fl[x] != 0 || best < 0) continue;
-      if (best == 0 || best == nd - 1 || cost[best - 1] == kInfCost ||
-          cost[best + 1] == kInfCost) {
+      ldisp[x] = best;
+      if (best == i0 || best == i1) {
         ++st.edge_rejected;
-        ldisp_[x] = -1;
+        ldisp[x] = -1;
         continue;
       }
-      // Quality: correlation of the best match, and uniqueness against every
-      // candidate not adjacent to it.
-      const double energy = static_cast<double>(elw[x]) + erw[x - (dmin + best)];
-      std::int32_t second = kInfCost;
-      for (int i = 0; i < nd; ++i)
-        if ((i < best - 1 || i > best + 1) && cost[i] < second) second = cost[i];
-      if (energy <= 0 || 1.0 - best_cost / energy < config_.min_correlation ||
-          (second != kInfCost && second - best_cost < 0.01 * config_.uniqueness_percent * energy)) {
+      // Quality: correlation of the best match, and (optionally) uniqueness
+      // against every candidate not adjacent to it.
+      const double energy = static_cast<double>(elw[x]) + erw_rev[kbase + best];
+      bool weak = energy <= 0 || 1.0 - best_cost / energy < config_.min_correlation;
+      if (!weak && config_.uniqueness_percent > 0) {
+        std::int32_t second = kInfCost;
+        for (int i = i0; i <= i1; ++i)
+          if ((i < best - 1 || i > best + 1) && cost[i] < second) second = cost[i];
+        weak = second != kInfCost && second - best_cost < 0.01 * config_.uniqueness_percent * energy;
+      }
+      if (weak) {
         ++st.weak_rejected;
-        ldisp_[x] = -1;
+        ldisp[x] = -1;
         continue;
       }
       const double cm = cost[best - 1], c0 = cost[best], cp = cost[best + 1];
@@ -301,9 +430,10 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
     // Left-right consistency: the right pixel's own best match must point back.
     for (int x = r; x + r < w; ++x) {
       if (!IsValidDisparity(out[x])) continue;
-      const int xr = x - (dmin + ldisp_[x]);
-      const bool right_ok = xr >= 0 && xr < w && fr[xr] == 0 && rdisp_[xr] >= 0;
-      if (!right_ok || std::abs(rdisp_[xr] - ldisp_[x]) > config_.lr_tolerance_px) {
+      const int xr = x - (dmin + ldisp[x]);
+      const int k = w - 1 - xr;
+      const bool right_ok = xr >= 0 && xr < w && fr[xr] == 0 && rdisp[k] >= 0;
+      if (!right_ok || std::abs(rdisp[k] - ldisp[x]) > config_.lr_tolerance_px) {
         out[x] = kInvalidDisparity;
         ++st.lr_rejected;
         continue;
@@ -311,6 +441,48 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
       ++st.valid;
     }
   }
+}
+
+Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> right, ImageView<float> disparity,
+                          MatchStats* stats, Executor* executor) {
+  if (!nl_) return Status::Error(Code::kFailedPrecondition, "matcher not configured");
+  if (left.size() != right.size())
+    return Status::Error(Code::kInvalidArgument, "matcher: %zu left frames but %zu right", left.size(),
+                         right.size());
+  if (left.size() < 2 || static_cast<int>(left.size()) > max_frames_)
+    return Status::Error(Code::kOutOfRange, "matcher: %zu frames, configured for 2..%d", left.size(), max_frames_);
+  for (std::size_t t = 0; t < left.size(); ++t) {
+    if (left[t].width != width_ || left[t].height != height_ || right[t].width != width_ ||
+        right[t].height != height_)
+      return Status::Error(Code::kInvalidArgument, "matcher: frame %zu is not %dx%d", t, width_, height_);
+  }
+  if (disparity.width != width_ || disparity.height != height_)
+    return Status::Error(Code::kInvalidArgument, "matcher: disparity image is not %dx%d", width_, height_);
+  SerialExecutor serial;
+  Executor& ex = executor ? *executor : serial;
+  frames_ = static_cast<int>(left.size());
+  pairs_ = (frames_ + 1) / 2;
+  in_[0] = left;
+  in_[1] = right;
+  out_ = disparity;
+  std::memset(nr_.get(), 0, sizeof(std::int16_t) * static_cast<std::size_t>(rrow_) * 2 * height_ * pairs_);
+  ex.Run(2, NormalizeTask, this);
+
+  for (int y = 0; y < height_; ++y)
+    for (int x = 0; x < width_; ++x) disparity.row(y)[x] = kInvalidDisparity;
+  ex.Run(band_count_, BandTask, this);
+
+  MatchStats total;
+  total.unlit = prep_stats_[0].unlit;
+  total.saturated = prep_stats_[0].saturated;
+  for (int b = 0; b < band_count_; ++b) {
+    const MatchStats& s = bands_[b].stats;
+    total.valid += s.valid;
+    total.lr_rejected += s.lr_rejected;
+    total.edge_rejected += s.edge_rejected;
+    total.weak_rejected += s.weak_rejected;
+  }
+  if (stats) *stats = total;
   return Status::Ok();
 }
 

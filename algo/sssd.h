@@ -19,6 +19,7 @@
 #include <memory>
 #include <span>
 
+#include "algo/core/executor.h"
 #include "algo/core/image.h"
 #include "algo/core/status.h"
 
@@ -59,38 +60,47 @@ struct MatchStats {
 class SssdMatcher {
  public:
   // Allocates every buffer for images of width x height and up to max_frames
-  // frames. Call once at start-up.
-  Status Configure(int width, int height, int max_frames, const SssdConfig& config);
+  // frames, split into `bands` horizontal bands that can run in parallel.
+  // Call once at start-up.
+  Status Configure(int width, int height, int max_frames, const SssdConfig& config, int bands = 1);
 
   // left[t], right[t]: rectified frames of the same size as configured.
   // disparity: x_left - x_right in px (float), kInvalidDisparity where none.
-  // No allocation. Blocks for the whole computation.
+  // Runs its tasks on `executor` (serial if null). No allocation.
   Status Match(std::span<const Gray8> left, std::span<const Gray8> right,
-               ImageView<float> disparity, MatchStats* stats);
+               ImageView<float> disparity, MatchStats* stats, Executor* executor = nullptr);
 
   const SssdConfig& config() const { return config_; }
 
  private:
-  void Normalize(std::span<const Gray8> frames, bool reversed_planar, MatchStats* stats);
+  struct Band {
+    int y0 = 0, y1 = 0;  // output rows [y0, y1)
+    std::unique_ptr<std::int32_t[]> ring, colsum, acc, cost;
+    std::unique_ptr<std::int32_t[]> rbest, rdisp, ldisp;  // right arrays are reversed (k = W-1-x)
+    MatchStats stats;
+  };
+  static void NormalizeTask(void* self, int camera);
+  static void BandTask(void* self, int band);
+  void Normalize(int camera);
   void CorrelateRow(int y, std::int32_t* out) const;
+  void MatchBand(Band& band);
 
   SssdConfig config_;
-  int width_ = 0, height_ = 0, max_frames_ = 0, frames_ = 0;
-  int margin_ = 0, rrow_ = 0;  // reversed right row: margin and length (elements)
-  // Left: [y][x][t] interleaved. Right: [t][y][k] planar with reversed rows.
+  int width_ = 0, height_ = 0, max_frames_ = 0, frames_ = 0, pairs_ = 0;
+  int nd_pad_ = 0;             // disparities rounded up to a multiple of 16
+  int margin_ = 0, rrow_ = 0;  // reversed right row: margin and length (pairs)
+  std::span<const Gray8> in_[2];
+  ImageView<float> out_;
+  // Left: [y][x][t] interleaved (frames padded to even). Right: [pair][y][k][2]
+  // with reversed rows, two frames interleaved per element pair.
   std::unique_ptr<std::int16_t[]> nl_, nr_;
-  std::unique_ptr<std::int32_t[]> el_, er_;    // per-pixel temporal energy
-  std::unique_ptr<std::int32_t[]> elw_, erw_;  // window sums of the energy
-  std::unique_ptr<std::uint8_t[]> flag_l_, flag_r_;  // 0 ok, 1 unlit, 2 saturated
-  std::unique_ptr<std::int32_t[]> ring_;       // (2r+1) rows of W*D correlations
-  std::unique_ptr<std::int32_t[]> colsum_;     // W*D vertical window sums
-  std::unique_ptr<std::int32_t[]> acc_;        // D horizontal running sum
-  std::unique_ptr<std::int32_t[]> cost_;       // D costs of the current pixel
-  std::unique_ptr<std::int32_t[]> rbest_;      // per right pixel best cost
-  std::unique_ptr<std::int32_t[]> rdisp_;      // per right pixel best disparity index
-  std::unique_ptr<std::int32_t[]> ldisp_;      // per left pixel best disparity index (row)
-  std::unique_ptr<std::int32_t[]> tmp_;        // box filter scratch (W*H)
-  std::unique_ptr<float[]> var_, varw_, fmean_;  // temporal variance, its window mean, temporal mean
+  std::unique_ptr<std::int32_t[]> energy_[2], energy_w_[2], erw_rev_;
+  std::unique_ptr<std::uint8_t[]> flag_[2];
+  std::unique_ptr<float[]> var_[2], mean_[2], tmpf_[2];
+  std::unique_ptr<std::int32_t[]> tmpi_[2], rowbuf_[2];
+  std::unique_ptr<Band[]> bands_;
+  int band_count_ = 0;
+  MatchStats prep_stats_[2];
 };
 
 }  // namespace seamhead

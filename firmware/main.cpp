@@ -89,7 +89,7 @@ int RunScan(const Options& o) {
     std::fclose(f);
   }
   if (Status s = fw::WriteErrorMap(o.out + "/depth_error.png", error_map.view(), 1.0); !s.ok()) return Fail(s);
-  if (std::getenv("SEAMHEAD_DUMP_ERROR")) fw::WriteFloatImage(o.out + "/depth_error.f32", error_map.view());
+  if (std::getenv("SEAMHEAD_DUMP_ERROR")) (void)fw::WriteFloatImage(o.out + "/depth_error.f32", error_map.view());
   if (!o.save_capture.empty()) {
     if (Status s = fw::SaveCapture(o.save_capture, sys.engine(), sys.config().near_mm, sys.config().far_mm); !s.ok())
       return Fail(s);

@@ -31,7 +31,7 @@ Status ReplaySystem::Configure(const std::string& dir, const ScanConfig& config)
   SH_TRY(head_->Configure(calib.width, calib.height, roles));
   SH_TRY(LoadCaptureImages(dir, manifest, calib.width, calib.height, head_.get()));
   SH_ASSIGN_OR_RETURN(const Rectification rect, ComputeRectification(calib, config_.rectify_alpha));
-  return engine_.Configure(calib, rect, config_, plan, head_->camera(), head_->projector(), head_->camera_trigger());
+  return engine_.Configure(calib, rect, config_, plan, head_->camera(), head_->projector(), head_->camera_trigger(), &pool_);
 }
 
 }  // namespace seamhead::fw

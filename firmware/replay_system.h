@@ -7,6 +7,7 @@
 
 #include "firmware/config_files.h"
 #include "firmware/scan_engine.h"
+#include "firmware/thread_pool.h"
 #include "hal/replay/replay_head.h"
 
 namespace seamhead::fw {
@@ -21,6 +22,7 @@ class ReplaySystem {
 
  private:
   std::unique_ptr<replay::ReplayHead> head_ = std::make_unique<replay::ReplayHead>();
+  ThreadPool pool_;  // workers for rectification and matching, started once
   ScanEngine engine_;
   ScanConfig config_;
 };

@@ -62,8 +62,9 @@ Status DisparityRange(const Rectification& rect, double near_mm, double far_mm, 
 Status ScanEngine::Configure(const StereoCalibration& calib, const Rectification& rect,
                              const ScanConfig& config, const FramePlan& plan,
                              hal::StereoCamera& camera, hal::Projector& projector,
-                             hal::DigitalOut& trigger) {
+                             hal::DigitalOut& trigger, Executor* executor) {
   state_ = State::kUnconfigured;
+  executor_ = executor ? executor : &serial_;
   const int w = calib.width, h = calib.height;
   if (camera.width() != w || camera.height() != h)
     return Status::Error(Code::kInvalidArgument, "camera delivers %dx%d but calibration is %dx%d",
@@ -115,7 +116,7 @@ Status ScanEngine::Configure(const StereoCalibration& calib, const Rectification
   }
   SssdConfig mc = config.matcher;
   SH_TRY(DisparityRange(rect, config.near_mm, config.far_mm, &mc.min_disparity, &mc.num_disparities));
-  SH_TRY(matcher_.Configure(w, h, plan.patterns(), mc));
+  SH_TRY(matcher_.Configure(w, h, plan.patterns(), mc, 4 * executor_->concurrency()));
   disparity_.Allocate(w, h);
   SH_TRY(speckle_.Configure(w, h));
   const std::size_t px = static_cast<std::size_t>(w) * h;
@@ -160,6 +161,11 @@ Status ScanEngine::Capture(ScanReport* report) {
   return camera_->Stop();
 }
 
+void ScanEngine::RectifyTask(void* self, int index) {
+  ScanEngine* e = static_cast<ScanEngine*>(self);
+  e->rectify_status_[index] = e->remap_[index % 2].Apply(e->raw_[index].view(), e->rect_[index].view());
+}
+
 Status ScanEngine::Scan(ScanReport* report) {
   if (state_ == State::kUnconfigured)
     return Status::Error(Code::kFailedPrecondition, "scan: engine not configured");
@@ -175,10 +181,9 @@ Status ScanEngine::Scan(ScanReport* report) {
 
   state_ = State::kRectifying;
   t0 = std::chrono::steady_clock::now();
-  for (int i = 0; i < plan_.count; ++i)
-    for (int cam = 0; cam < 2; ++cam)
-      if (Status s = remap_[cam].Apply(raw_[2 * i + cam].view(), rect_[2 * i + cam].view()); !s.ok())
-        return Fail(s.WithContext("frame %d: ", i));
+  executor_->Run(2 * plan_.count, RectifyTask, this);
+  for (int i = 0; i < 2 * plan_.count; ++i)
+    if (!rectify_status_[i].ok()) return Fail(rectify_status_[i].WithContext("frame %d: ", i / 2));
   r.ms.rectify = MsSince(t0);
   Progress("rectify", r.ms.rectify);
 
@@ -193,7 +198,7 @@ Status ScanEngine::Scan(ScanReport* report) {
   }
   if (Status s = matcher_.Match({match_left_.data(), static_cast<std::size_t>(n)},
                                 {match_right_.data(), static_cast<std::size_t>(n)},
-                                disparity_.view(), &r.match);
+                                disparity_.view(), &r.match, executor_);
       !s.ok())
     return Fail(s);
   r.ms.match = MsSince(t0);

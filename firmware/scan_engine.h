@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "algo/calibration.h"
+#include "algo/core/executor.h"
 #include "algo/core/image.h"
 #include "algo/patterns.h"
 #include "algo/rectify.h"
@@ -73,7 +74,7 @@ class ScanEngine {
 
   Status Configure(const StereoCalibration& calib, const Rectification& rect,
                    const ScanConfig& config, const FramePlan& plan, hal::StereoCamera& camera,
-                   hal::Projector& projector, hal::DigitalOut& trigger);
+                   hal::Projector& projector, hal::DigitalOut& trigger, Executor* executor = nullptr);
   // Runs one full scan. On error the state becomes kFault and the Status says
   // which frame or stage failed; buffers keep what was produced so far.
   Status Scan(ScanReport* report);
@@ -94,6 +95,7 @@ class ScanEngine {
 
  private:
   Status Capture(ScanReport* report);
+  static void RectifyTask(void* self, int index);
   Status Fail(Status s) { state_ = State::kFault; return s; }
   void Progress(const char* stage, double ms) { if (progress_) progress_(progress_ctx_, stage, ms); }
 
@@ -105,6 +107,9 @@ class ScanEngine {
   hal::StereoCamera* camera_ = nullptr;
   hal::Projector* projector_ = nullptr;
   hal::DigitalOut* trigger_ = nullptr;
+  SerialExecutor serial_;
+  Executor* executor_ = &serial_;
+  Status rectify_status_[2 * limits::kMaxFramesPerScan];
   std::unique_ptr<Image<std::uint8_t>[]> raw_, rect_;
   std::array<RemapTable, 2> remap_;
   SssdMatcher matcher_;

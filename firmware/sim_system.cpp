@@ -15,11 +15,12 @@ Status SimSystem::Configure(const sim::RigConfig& rig, const sim::Scene& scene, 
                             const StereoCalibration* calib) {
   config_ = config;
   SH_TRY(head_->Configure(rig, scene));
+  head_->SetExecutor(&pool_);
   const StereoCalibration c = calib ? *calib : TrueCalibration(rig);
   SH_ASSIGN_OR_RETURN(const Rectification rect, ComputeRectification(c, config.rectify_alpha));
   const FramePlan plan =
       MakeFramePlan(SawtoothFrameCount(config.patterns), config.capture_uniform, config.capture_dark);
-  return engine_.Configure(c, rect, config, plan, head_->camera(), head_->projector(), head_->camera_trigger());
+  return engine_.Configure(c, rect, config, plan, head_->camera(), head_->projector(), head_->camera_trigger(), &pool_);
 }
 
 DepthReport SimSystem::Evaluate(Image<float>* error_map) const {

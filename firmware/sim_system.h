@@ -7,6 +7,7 @@
 
 #include "firmware/config_files.h"
 #include "firmware/scan_engine.h"
+#include "firmware/thread_pool.h"
 #include "hal/sim/sim_head.h"
 
 namespace seamhead::fw {
@@ -33,6 +34,7 @@ class SimSystem {
 
  private:
   std::unique_ptr<sim::SimHead> head_ = std::make_unique<sim::SimHead>();
+  ThreadPool pool_;  // workers for rectification and matching, started once
   ScanEngine engine_;
   ScanConfig config_;
 };

@@ -147,8 +147,10 @@ Status SimHead::Configure(const RigConfig& rig, const Scene& scene) {
     geom_[c].depth.Allocate(w, h);
     TraceCamera(c);
   }
-  render_.Allocate(w, h);
-  blur_tmp_.Allocate(w, h);
+  for (int c = 0; c < 2; ++c) {
+    render_[c].Allocate(w, h);
+    blur_tmp_[c].Allocate(w, h);
+  }
   for (Slot& s : queue_) {
     s.left.Allocate(w, h);
     s.right.Allocate(w, h);
@@ -228,7 +230,7 @@ void SimHead::Render(int cam, std::uint32_t seq, MutableGray8 out) {
   if (selected_ == hal::Illumination::kUniform) src = &proj_images_[pattern_count_];
   const float gain = static_cast<float>(rad.gain_dn);
   const float dark = static_cast<float>(rad.dark_dn);
-  ImageView<float> img = render_.view();
+  ImageView<float> img = render_[cam].view();
   const PixelGeom* g = geom_[cam].px.get();
   const int pw = rig_.projector.width, ph = rig_.projector.height;
   for (int y = 0; y < h; ++y) {
@@ -247,7 +249,7 @@ void SimHead::Render(int cam, std::uint32_t seq, MutableGray8 out) {
       r[x] = gain * radiance + dark;
     }
   }
-  GaussianBlur(img, blur_tmp_.view(), rad.blur_sigma_px);
+  GaussianBlur(img, blur_tmp_[cam].view(), rad.blur_sigma_px);
   std::uint32_t s = 0x2545F491u ^ (rig_.noise_seed * 2654435761u) ^ (seq * 40503u + cam * 977u + 1u);
   if (s == 0) s = 1;
   const float read2 = static_cast<float>(rad.read_noise_dn * rad.read_noise_dn);
@@ -264,6 +266,11 @@ void SimHead::Render(int cam, std::uint32_t seq, MutableGray8 out) {
   }
 }
 
+void SimHead::RenderTask(void* self, int cam) {
+  SimHead* h = static_cast<SimHead*>(self);
+  h->Render(cam, h->exposing_seq_, cam == 0 ? h->exposing_->left.view() : h->exposing_->right.view());
+}
+
 void SimHead::Expose() {
   if (!started_) {
     ++ignored_triggers_;
@@ -276,8 +283,9 @@ void SimHead::Expose() {
   }
   Slot& s = queue_[(queue_head_ + queue_size_) % kQueueDepth];
   const std::uint32_t seq = sequence_++;
-  Render(0, seq, s.left.view());
-  Render(1, seq, s.right.view());
+  exposing_ = &s;
+  exposing_seq_ = seq;
+  executor_->Run(2, RenderTask, this);
   s.info.sequence = seq;
   s.info.timestamp_ns = static_cast<std::uint64_t>(seq * rig_.radiometry.frame_period_ms * 1e6);
   ++queue_size_;

@@ -16,6 +16,7 @@
 #include <memory>
 #include <span>
 
+#include "algo/core/executor.h"
 #include "algo/core/image.h"
 #include "hal/camera.h"
 #include "hal/digital_io.h"
@@ -68,6 +69,9 @@ class SimHead {
 
   // Allocates every buffer and traces the scene once per camera pixel.
   Status Configure(const RigConfig& rig, const Scene& scene);
+  // Renders the two cameras of an exposure concurrently (as real sensors
+  // expose together). Optional; must outlive the head.
+  void SetExecutor(Executor* executor) { executor_ = executor ? executor : &serial_; }
 
   hal::DigitalOut& camera_trigger() { return trigger_; }
   hal::Projector& projector() { return projector_; }
@@ -114,6 +118,7 @@ class SimHead {
            double* dist, Eigen::Vector2d* uv) const;
   void Expose();
   void Render(int cam, std::uint32_t seq, MutableGray8 out);
+  static void RenderTask(void* self, int cam);
 
   RigConfig rig_;
   Scene scene_;
@@ -123,7 +128,11 @@ class SimHead {
   Eigen::Isometry3d robot_from_cam_[2];
   Eigen::Isometry3d proj_from_robot_;
   std::array<CameraGeom, 2> geom_;
-  Image<float> render_, blur_tmp_;
+  Image<float> render_[2], blur_tmp_[2];
+  SerialExecutor serial_;
+  Executor* executor_ = &serial_;
+  Slot* exposing_ = nullptr;
+  std::uint32_t exposing_seq_ = 0;
   std::unique_ptr<float[]> gauss_table_;
   // Projector radiance images: patterns, then one uniform full-white frame.
   std::unique_ptr<Image<float>[]> proj_images_;

@@ -15,6 +15,7 @@
 
 #include "firmware/config_files.h"
 #include "firmware/sim_system.h"
+#include "firmware/thread_pool.h"
 
 using namespace seamhead;
 
@@ -97,6 +98,10 @@ int main(int argc, char** argv) {
   disp.Allocate(w, h);
   MatchStats st;
   const double t_sssd = MedianMs(reps, [&] { (void)matcher.Match(lv, rv, disp.view(), &st); });
+  fw::ThreadPool pool(threads);
+  SssdMatcher matcher_mt;
+  (void)matcher_mt.Configure(w, h, e.plan().patterns(), mc, 4 * pool.concurrency());
+  const double t_sssd_mt = MedianMs(reps, [&] { (void)matcher_mt.Match(lv, rv, disp.view(), &st, &pool); });
 
   // OpenCV block matchers on one pair (the uniform frame would be untextured;
   // use the first pattern pair). Disparities shifted into OpenCV's >= 0 range.
@@ -118,10 +123,13 @@ int main(int argc, char** argv) {
   std::printf("%-44s %10.2f %10.2f\n", "rectify: cv::remap CV_16SC2 (1 thread)", t_cv_remap1, t_cv_remap1 / t_ours_remap);
   std::printf("%-44s %10.2f %10.2f\n", "rectify: cv::remap CV_16SC2 (all threads)", t_cv_remap, t_cv_remap / t_ours_remap);
   std::printf("%-44s %10.2f %10s\n", "match: seamhead SSSD, 8 pairs, 5x5 (1 thread)", t_sssd, "1.00");
+  std::printf("%-44s %10.2f %10.2f\n", "match: seamhead SSSD, 8 pairs, 5x5 (all)", t_sssd_mt, t_sssd / t_sssd_mt);
   std::printf("%-44s %10.2f %10.2f\n", "match: cv::StereoBM 15x15, 1 pair (1 thread)", t_bm1, t_bm1 / t_sssd);
-  std::printf("%-44s %10.2f %10.2f\n", "match: cv::StereoBM 15x15, 1 pair (all)", t_bm, t_bm / t_sssd);
-  std::printf("%-44s %10.2f %10.2f\n", "match: cv::StereoSGBM 3-way, 1 pair (all)", t_sgbm, t_sgbm / t_sssd);
-  std::printf("\nratio = OpenCV time / seamhead time (above 1: seamhead is faster)\n");
+  std::printf("%-44s %10.2f %10.2f\n", "match: cv::StereoBM 15x15, 1 pair (all)", t_bm, t_bm / t_sssd_mt);
+  std::printf("%-44s %10.2f %10.2f\n", "match: cv::StereoSGBM 3-way, 1 pair (all)", t_sgbm, t_sgbm / t_sssd_mt);
+  std::printf("\nratio = OpenCV time / seamhead time at the same thread count (above 1: seamhead is faster);\n"
+              "the SSSD (all) row gives its own speed-up over 1 thread. The SSSD disparity search spans %d..%d.\n",
+              mc.min_disparity, mc.min_disparity + mc.num_disparities - 1);
   std::printf("full scan stages (ms): capture(sim render) %.1f, rectify %.1f (%d frames x 2), match %.1f, filter %.1f, "
               "triangulate %.1f\n",
               report.ms.capture, report.ms.rectify, e.plan().count, report.ms.match, report.ms.filter,
