@@ -31,7 +31,8 @@ add_library(seamhead_algo STATIC
   algo/rectify.cpp
   algo/sssd.cpp
   algo/speckle.cpp
-  algo/triangulate.cpp)
+  algo/triangulate.cpp
+  algo/rigid_fit.cpp)
 target_include_directories(seamhead_algo PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(seamhead_algo PUBLIC Eigen3::Eigen)
 
@@ -50,7 +51,10 @@ add_library(seamhead_fw STATIC
   firmware/rectification.cpp
   firmware/outputs.cpp
   firmware/sim_system.cpp
-  firmware/replay_system.cpp)
+  firmware/replay_system.cpp
+  firmware/calibrate.cpp
+  firmware/sim_calib.cpp
+  firmware/registration.cpp)
 target_link_libraries(seamhead_fw PUBLIC seamhead_hal_sim seamhead_hal_replay yaml-cpp Threads::Threads ${OpenCV_LIBS})
 target_include_directories(seamhead_fw PUBLIC ${OpenCV_INCLUDE_DIRS})
 

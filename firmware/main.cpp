@@ -4,6 +4,9 @@
 #include <cstring>
 #include <string>
 
+#include "firmware/calibrate.h"
+#include "firmware/registration.h"
+#include "firmware/sim_calib.h"
 #include "firmware/config_files.h"
 #include "firmware/outputs.h"
 #include "firmware/replay_system.h"
@@ -22,11 +25,16 @@ constexpr const char* kUsage =
     "  seamhead scan --sim <scene.yaml> --out <dir> [--rig <rig.yaml>] [--config <scan.yaml>]\n"
     "                [--calib <calib.yaml>] [--save-capture <dir>]\n"
     "  seamhead replay <capture-dir> --out <dir> [--config <scan.yaml>]\n"
+    "  seamhead calibrate (--pairs <dir> | --list <file>) --board <cols>x<rows> --square <mm> --out <calib.yaml>\n"
+    "                     [--truth <calib.yaml>]   (compare with a known calibration)\n"
+    "  seamhead sim-calib --out <dir> [--rig <rig.yaml>] [--poses 20] [--board 9x6 --square 30]\n"
+    "  seamhead register --points <file.csv> --calib <calib.yaml> --out <calib.yaml>\n"
+    "  seamhead sim-chain --calib <calib.yaml> --out <dir> [--rig <rig.yaml>]\n"
     "defaults: --rig " SEAMHEAD_CONFIG_DIR "/rig.yaml, --config " SEAMHEAD_CONFIG_DIR "/scan.yaml\n";
 
 struct Options {
   std::string command, scene, out, rig = SEAMHEAD_CONFIG_DIR "/rig.yaml",
-                                   config = SEAMHEAD_CONFIG_DIR "/scan.yaml", calib, save_capture, capture;
+                                   config = SEAMHEAD_CONFIG_DIR "/scan.yaml", calib, save_capture, capture, pairs, list, board, square, truth, poses, points;
 };
 
 int Usage(const char* why) {
@@ -105,6 +113,108 @@ int RunScan(const Options& o) {
   return 0;
 }
 
+int RunCalibrate(const Options& o) {
+  char* end = nullptr;
+  const double square = std::strtod(o.square.c_str(), &end);
+  if (o.square.empty() || *end != '\0') return Usage("calibrate needs --square <mm>");
+  Result<fw::BoardSpec> board = fw::ParseBoard(o.board, square);
+  if (!board.ok()) return Fail(board.status());
+  Result<std::vector<fw::ImagePair>> pairs = o.pairs.empty() ? fw::PairsFromList(o.list) : fw::PairsFromDirectory(o.pairs);
+  if (!pairs.ok()) return Fail(pairs.status());
+  std::fprintf(stderr, "[calibrate] %zu pairs, board %dx%d inner corners, %.3f mm squares\n", pairs->size(),
+               board->cols, board->rows, board->square_mm);
+  Result<fw::CalibrationResult> r = fw::CalibrateStereo(*pairs, *board);
+  if (!r.ok()) return Fail(r.status());
+  fw::PrintCalibrationReport(*r);
+  if (!o.truth.empty()) {
+    Result<StereoCalibration> truth = fw::LoadCalibration(o.truth);
+    if (!truth.ok()) return Fail(truth.status());
+    r->calib.robot_from_cam = truth->robot_from_cam;  // the mounting is not part of a stereo calibration
+    const fw::CalibrationErrors e = fw::CompareCalibration(r->calib, *truth);
+    std::fprintf(stderr,
+                 "[calibrate] against %s: focal %.4f %%, principal point %.3f px, baseline %.4f mm, "
+                 "translation %.4f mm, rotation %.5f deg\n",
+                 o.truth.c_str(), e.focal_percent, e.principal_px, e.baseline_mm, e.translation_mm, e.rotation_deg);
+  }
+  if (Status s = fw::SaveCalibrationResult(o.out, *r); !s.ok()) return Fail(s);
+  std::fprintf(stderr, "[calibrate] wrote %s\n", o.out.c_str());
+  return 0;
+}
+
+int RunSimCalib(const Options& o) {
+  Result<sim::RigConfig> rig = fw::LoadRig(o.rig);
+  if (!rig.ok()) return Fail(rig.status());
+  fw::SimCalibOptions opt;
+  if (!o.poses.empty()) opt.poses = std::atoi(o.poses.c_str());
+  if (!o.board.empty()) {
+    Result<fw::BoardSpec> b = fw::ParseBoard(o.board, o.square.empty() ? 30.0 : std::atof(o.square.c_str()));
+    if (!b.ok()) return Fail(b.status());
+    opt.board = *b;
+  }
+  if (Status s = fw::RenderCalibrationImages(*rig, opt, o.out); !s.ok()) return Fail(s);
+  std::fprintf(stderr, "[sim-calib] wrote %d pairs, truth.yaml and board_poses.yaml to %s\n", opt.poses, o.out.c_str());
+  std::fprintf(stderr, "[sim-calib] next: seamhead calibrate --pairs %s --board %dx%d --square %g --truth %s/truth.yaml --out calib.yaml\n",
+               o.out.c_str(), opt.board.cols, opt.board.rows, opt.board.square_mm, o.out.c_str());
+  return 0;
+}
+
+void PrintAxisTable(const char* what, const fw::AxisErrors& e) {
+  std::fprintf(stderr, "[%s] per-axis over %d points (mm)      X       Y       Z\n", what, e.count);
+  std::fprintf(stderr, "[%s]   mean |error|                 %7.3f %7.3f %7.3f\n", what, e.mean_abs.x(), e.mean_abs.y(),
+               e.mean_abs.z());
+  std::fprintf(stderr, "[%s]   max  |error|                 %7.3f %7.3f %7.3f\n", what, e.max_abs.x(), e.max_abs.y(),
+               e.max_abs.z());
+  std::fprintf(stderr, "[%s]   published stereo system: mean  0.26    0.18    0.74, max 0.42 0.40 2.15\n", what);
+}
+
+int RunRegister(const Options& o) {
+  Result<StereoCalibration> calib = fw::LoadCalibration(o.calib);
+  if (!calib.ok()) return Fail(calib.status());
+  Result<std::vector<fw::PointPair>> pairs = fw::ReadPointPairs(o.points);
+  if (!pairs.ok()) return Fail(pairs.status());
+  Result<fw::Registration> reg = fw::RegisterPoints(*pairs);
+  if (!reg.ok()) return Fail(reg.status().WithContext("%s: ", o.points.c_str()));
+  for (int line : reg->rejected_lines)
+    std::fprintf(stderr, "[register] rejected %s:%d (residual above the outlier threshold)\n", o.points.c_str(), line);
+  std::fprintf(stderr, "[register] %zu pairs, %zu kept, fit rms %.3f mm\n", pairs->size(),
+               pairs->size() - reg->rejected_lines.size(), reg->rms_mm);
+  PrintAxisTable("register", reg->held_out);
+  const double worst = reg->held_out.max_abs.maxCoeff();
+  std::fprintf(stderr, "[register] verdict: %s\n",
+               worst < 0.5 && reg->rejected_lines.empty() ? "good"
+               : worst < 1.0                              ? "marginal: check the rejected points or add more spread-out points"
+                                                          : "redo: held-out errors above 1 mm");
+  calib->robot_from_cam = reg->robot_from_cam.matrix();
+  if (Status s = fw::SaveCalibration(o.out, *calib, nullptr); !s.ok()) return Fail(s);
+  std::fprintf(stderr, "[register] wrote T_robot_cam to %s\n", o.out.c_str());
+  return 0;
+}
+
+int RunSimChain(const Options& o) {
+  Result<sim::RigConfig> rig = fw::LoadRig(o.rig);
+  if (!rig.ok()) return Fail(rig.status());
+  Result<StereoCalibration> calib = fw::LoadCalibration(o.calib);
+  if (!calib.ok()) return Fail(calib.status());
+  Result<fw::ChainResult> r = fw::RunRegistrationChain(*rig, *calib, fw::ChainOptions{}, o.out);
+  if (!r.ok()) return Fail(r.status());
+  std::fprintf(stderr, "[sim-chain] registration from %s/points.csv: rms %.3f mm, %zu rejected\n", o.out.c_str(),
+               r->registration.rms_mm, r->registration.rejected_lines.size());
+  PrintAxisTable("sim-chain registration held-out", r->registration.held_out);
+  PrintAxisTable("sim-chain targets", r->targets);
+  calib->robot_from_cam = r->registration.robot_from_cam.matrix();
+  if (Status s = fw::SaveCalibration(o.out + "/calib.yaml", *calib, nullptr); !s.ok()) return Fail(s);
+  std::FILE* f = std::fopen((o.out + "/chain.json").c_str(), "w");
+  if (f) {
+    const fw::AxisErrors& e = r->targets;
+    std::fprintf(f, "{\"targets\": %d, \"mean_abs_mm\": [%.5f, %.5f, %.5f], \"max_abs_mm\": [%.5f, %.5f, %.5f], "
+                    "\"registration_rms_mm\": %.5f}\n",
+                 r->target_count, e.mean_abs.x(), e.mean_abs.y(), e.mean_abs.z(), e.max_abs.x(), e.max_abs.y(),
+                 e.max_abs.z(), r->registration.rms_mm);
+    std::fclose(f);
+  }
+  return 0;
+}
+
 int RunReplay(const Options& o) {
   Result<fw::ScanConfig> config = fw::LoadScanConfig(o.config);
   if (!config.ok()) return Fail(config.status());
@@ -142,6 +252,13 @@ int main(int argc, char** argv) {
     else if (a == "--config") ok = value(&o.config);
     else if (a == "--calib") ok = value(&o.calib);
     else if (a == "--save-capture") ok = value(&o.save_capture);
+    else if (a == "--pairs") ok = value(&o.pairs);
+    else if (a == "--list") ok = value(&o.list);
+    else if (a == "--board") ok = value(&o.board);
+    else if (a == "--square") ok = value(&o.square);
+    else if (a == "--truth") ok = value(&o.truth);
+    else if (a == "--poses") ok = value(&o.poses);
+    else if (a == "--points") ok = value(&o.points);
     else if (!a.empty() && a[0] != '-' && o.capture.empty()) o.capture = a;
     else return Usage(("unknown argument '" + a + "'").c_str());
     if (!ok) return Usage(("'" + a + "' needs a value").c_str());
@@ -155,6 +272,24 @@ int main(int argc, char** argv) {
     if (o.capture.empty()) return Usage("replay needs a capture directory");
     if (o.out.empty()) return Usage("replay needs --out <dir>");
     return RunReplay(o);
+  }
+  if (o.command == "register") {
+    if (o.points.empty() || o.calib.empty() || o.out.empty()) return Usage("register needs --points, --calib and --out");
+    return RunRegister(o);
+  }
+  if (o.command == "sim-chain") {
+    if (o.calib.empty() || o.out.empty()) return Usage("sim-chain needs --calib and --out");
+    return RunSimChain(o);
+  }
+  if (o.command == "sim-calib") {
+    if (o.out.empty()) return Usage("sim-calib needs --out <dir>");
+    return RunSimCalib(o);
+  }
+  if (o.command == "calibrate") {
+    if (o.pairs.empty() == o.list.empty()) return Usage("calibrate needs one of --pairs <dir> or --list <file>");
+    if (o.board.empty()) return Usage("calibrate needs --board <cols>x<rows>");
+    if (o.out.empty()) return Usage("calibrate needs --out <calib.yaml>");
+    return RunCalibrate(o);
   }
   return Usage(("unknown command '" + o.command + "'").c_str());
 }

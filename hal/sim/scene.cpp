@@ -82,6 +82,14 @@ double HitCylinder(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eig
 
 }  // namespace
 
+double Material::AlbedoAt(const Eigen::Vector3d& q) const {
+  if (checker_mm <= 0 || checker_cols <= 0 || checker_rows <= 0) return albedo;
+  const double u = q.x() / checker_mm + 0.5 * checker_cols, v = q.y() / checker_mm + 0.5 * checker_rows;
+  if (u < 0 || v < 0 || u >= checker_cols || v >= checker_rows) return albedo;
+  const int parity = (static_cast<int>(std::floor(u)) + static_cast<int>(std::floor(v))) & 1;
+  return parity == 0 ? dark_albedo : albedo;
+}
+
 Status Scene::Add(const Primitive& p) {
   if (count_ >= limits::kMaxSceneObjects)
     return Status::Error(Code::kResourceExhausted, "scene has more than %d objects",
@@ -117,6 +125,7 @@ bool Scene::Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
         hit->t = t;
         hit->normal = n;
         hit->object = i;
+        hit->local = o + t * d;
       }
     }
   }

@@ -17,6 +17,15 @@ struct Material {
   double albedo = 0.45;    // diffuse reflectance 0..1
   double specular = 0.2;   // Blinn–Phong specular weight
   double shininess = 200;  // Blinn–Phong exponent (steel: 100–1000)
+  // Optional printed chessboard on a plane: checker_cols x checker_rows
+  // squares of checker_mm, centred on the plane's origin, the square at the
+  // local (-x, -y) corner dark; outside the board the albedo above holds.
+  double checker_mm = 0;
+  int checker_cols = 0, checker_rows = 0;
+  double dark_albedo = 0.04;
+
+  // Diffuse albedo at a point of the primitive's local frame.
+  double AlbedoAt(const Eigen::Vector3d& local) const;
 };
 
 struct Primitive {
@@ -34,6 +43,7 @@ struct Hit {
   double t = 0;              // ray parameter (ray direction is unit: mm)
   Eigen::Vector3d normal;    // unit, robot frame, facing the ray origin
   int object = -1;
+  Eigen::Vector3d local = Eigen::Vector3d::Zero();  // hit point in the primitive's frame
 };
 
 class Scene {

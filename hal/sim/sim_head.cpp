@@ -143,8 +143,20 @@ Status SimHead::Configure(const RigConfig& rig, const Scene& scene) {
   proj_from_robot_ = (rig.robot_from_head * rig.head_from_projector).inverse();
   const int w = rig.left.width, h = rig.left.height;
   for (int c = 0; c < 2; ++c) {
-    geom_[c].px = std::make_unique<PixelGeom[]>(static_cast<std::size_t>(w) * h);
-    geom_[c].depth.Allocate(w, h);
+    CameraGeom& g = geom_[c];
+    const CameraModel& m = c == 0 ? rig.left : rig.right;
+    const std::size_t n = static_cast<std::size_t>(w) * h;
+    if (!g.px || g.depth.width() != w || g.depth.height() != h) g.px = std::make_unique<PixelGeom[]>(n);
+    g.depth.Allocate(w, h);
+    const bool same = g.rays && g.model.fx == m.fx && g.model.fy == m.fy && g.model.cx == m.cx && g.model.cy == m.cy &&
+                      g.model.k1 == m.k1 && g.model.k2 == m.k2 && g.model.p1 == m.p1 && g.model.p2 == m.p2 &&
+                      g.model.k3 == m.k3 && g.model.width == m.width && g.model.height == m.height;
+    if (!same) {  // undistorting every pixel is the slow part: do it once per camera model
+      g.rays = std::make_unique<Eigen::Vector3f[]>(n);
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) g.rays[static_cast<std::size_t>(y) * w + x] = m.Ray({double(x), double(y)}).cast<float>();
+      g.model = m;
+    }
     TraceCamera(c);
   }
   for (int c = 0; c < 2; ++c) {
@@ -199,14 +211,32 @@ void SimHead::TraceCamera(int cam) {
       PixelGeom& g = geom_[cam].px[static_cast<std::size_t>(y) * m.width + x];
       g = {-1.f, -1.f, 0.f, 0.f};
       geom_[cam].depth.view().at(x, y) = 0.f;
-      const Eigen::Vector3d ray = m.Ray({static_cast<double>(x), static_cast<double>(y)});
+      const Eigen::Vector3d ray = geom_[cam].rays[static_cast<std::size_t>(y) * m.width + x].cast<double>();
       const Eigen::Vector3d dir = (T.linear() * ray).normalized();
       Hit hit;
       if (!scene_.Intersect(origin, dir, 1e-6, 1e6, &hit)) continue;
       const Eigen::Vector3d p = origin + hit.t * dir;
       geom_[cam].depth.view().at(x, y) = static_cast<float>(hit.t / ray.norm());
       const Material& mat = scene_.object(hit.object).material;
-      g.k_amb = static_cast<float>(mat.albedo * rad.ambient);
+      double albedo = mat.albedo;
+      if (mat.checker_mm > 0) {
+        // Printed texture: average the albedo over 4x4 sub-pixel rays, as the
+        // pixel integrates light over its area.
+        const std::size_t i = static_cast<std::size_t>(y) * m.width + x;
+        const Eigen::Vector3d rx = (x + 1 < m.width ? geom_[cam].rays[i + 1] : geom_[cam].rays[i]).cast<double>() - ray;
+        const Eigen::Vector3d ry = (y + 1 < m.height ? geom_[cam].rays[i + m.width] : geom_[cam].rays[i]).cast<double>() - ray;
+        const Eigen::Isometry3d inv = scene_.object(hit.object).pose.inverse();
+        double sum = 0;
+        for (int sy = 0; sy < 4; ++sy)
+          for (int sx = 0; sx < 4; ++sx) {
+            const Eigen::Vector3d sub = ray + ((sx + 0.5) / 4 - 0.5) * rx + ((sy + 0.5) / 4 - 0.5) * ry;
+            const Eigen::Vector3d o = inv * origin, d = inv.linear() * (T.linear() * sub);
+            const double t = -o.z() / d.z();  // plane z = 0 in its own frame
+            sum += mat.AlbedoAt(o + t * d);
+          }
+        albedo = sum / 16;
+      }
+      g.k_amb = static_cast<float>(albedo * rad.ambient);
       double cos_i = 0, dist = 0;
       Eigen::Vector2d uv;
       if (!Lit(p, hit.normal, &cos_i, &dist, &uv)) continue;
@@ -217,7 +247,7 @@ void SimHead::TraceCamera(int cam) {
       const double spec = std::pow(std::max(0.0, hit.normal.dot(hv)), mat.shininess);
       g.u = static_cast<float>(uv.x());
       g.v = static_cast<float>(uv.y());
-      g.k_proj = static_cast<float>(falloff * (mat.albedo * cos_i + mat.specular * spec));
+      g.k_proj = static_cast<float>(falloff * (albedo * cos_i + mat.specular * spec));
     }
   }
 }

@@ -106,6 +106,8 @@ class SimHead {
   };
   struct CameraGeom {
     std::unique_ptr<PixelGeom[]> px;
+    std::unique_ptr<Eigen::Vector3f[]> rays;  // unit-z ray of every pixel (camera frame)
+    CameraModel model;                        // the model the rays were traced for
     Image<float> depth;
   };
   struct Slot {

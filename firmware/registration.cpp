@@ -1,0 +1,143 @@
+#include "firmware/registration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "algo/rigid_fit.h"
+
+namespace seamhead::fw {
+
+Result<std::vector<PointPair>> ReadPointPairs(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return Status::Error(Code::kNotFound, "%s: cannot open", path.c_str());
+  std::vector<PointPair> out;
+  std::string line;
+  int lineno = 0;
+  bool header_seen = false;
+  while (std::getline(in, line)) {
+    ++lineno;
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream ls(line);
+    double v[6];
+    int n = 0;
+    while (n < 6 && ls >> v[n]) ++n;
+    std::string rest;
+    const bool extra = static_cast<bool>(ls >> rest);
+    if (n == 0 && !header_seen && out.empty()) {
+      header_seen = true;  // a header line
+      continue;
+    }
+    if (n != 6 || extra)
+      return Status::Error(Code::kInvalidArgument, "%s:%d: expected 6 numbers x_cam,y_cam,z_cam,x_robot,y_robot,z_robot (mm)",
+                           path.c_str(), lineno);
+    out.push_back({{v[0], v[1], v[2]}, {v[3], v[4], v[5]}, lineno});
+  }
+  if (out.size() < 4)
+    return Status::Error(Code::kInvalidArgument, "%s: %zu point pairs, registration needs at least 4", path.c_str(),
+                         out.size());
+  return out;
+}
+
+AxisErrors Errors(const std::vector<Eigen::Vector3d>& m, const std::vector<Eigen::Vector3d>& t) {
+  AxisErrors e;
+  for (std::size_t i = 0; i < m.size() && i < t.size(); ++i) {
+    const Eigen::Vector3d d = (m[i] - t[i]).cwiseAbs();
+    e.mean_abs += d;
+    e.max_abs = e.max_abs.cwiseMax(d);
+    ++e.count;
+  }
+  if (e.count) e.mean_abs /= e.count;
+  return e;
+}
+
+Result<Registration> RegisterPoints(const std::vector<PointPair>& all, double reject_mm) {
+  if (all.size() < 4) return Status::Error(Code::kInvalidArgument, "registration: %zu pairs, need at least 4", all.size());
+  std::vector<PointPair> kept = all;
+  Registration reg;
+  auto fit = [](const std::vector<PointPair>& p, std::size_t skip) -> Result<RigidFit> {
+    std::vector<Eigen::Vector3d> a, b;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (i != skip) {
+        a.push_back(p[i].cam);
+        b.push_back(p[i].robot);
+      }
+    return FitRigid(a, b);
+  };
+  for (;;) {
+    Result<RigidFit> f = fit(kept, kept.size());
+    if (!f.ok()) {
+      // Name the file lines rather than the indices of the kept set.
+      return Status::Error(f.status().code(), "registration: %s (lines %d..%d)", f.status().message(),
+                           kept.front().line, kept.back().line);
+    }
+    std::vector<double> res(kept.size());
+    std::size_t worst = 0;
+    for (std::size_t i = 0; i < kept.size(); ++i) {
+      res[i] = (kept[i].robot - f->transform * kept[i].cam).norm();
+      if (res[i] > res[worst]) worst = i;
+    }
+    std::vector<double> sorted = res;
+    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+    const double sigma = 1.4826 * sorted[sorted.size() / 2];
+    if (kept.size() > 4 && res[worst] > std::max(reject_mm, 4 * sigma)) {
+      reg.rejected_lines.push_back(kept[worst].line);
+      kept.erase(kept.begin() + static_cast<std::ptrdiff_t>(worst));
+      continue;
+    }
+    reg.robot_from_cam = f->transform;
+    reg.rms_mm = f->rms_mm;
+    break;
+  }
+  // Held-out errors: each kept pair predicted by a fit without it.
+  std::vector<Eigen::Vector3d> pred, truth;
+  for (std::size_t i = 0; i < kept.size(); ++i) {
+    Result<RigidFit> f = fit(kept, i);
+    if (!f.ok()) continue;
+    pred.push_back(f->transform * kept[i].cam);
+    truth.push_back(kept[i].robot);
+  }
+  reg.held_out = Errors(pred, truth);
+  return reg;
+}
+
+Result<std::vector<Eigen::Vector3d>> MeasureBoardCorners(const StereoCalibration& calib, const Rectification& rect,
+                                                         Gray8 left, Gray8 right, const BoardSpec& board) {
+  std::vector<cv::Point2f> c[2];
+  const Gray8 img[2] = {left, right};
+  for (int k = 0; k < 2; ++k) {
+    const cv::Mat m(img[k].height, img[k].width, CV_8UC1, const_cast<std::uint8_t*>(img[k].data), img[k].stride);
+    if (!FindBoardCorners(m, board, &c[k]))
+      return Status::Error(Code::kNotFound, "board %dx%d not found in the %s image", board.cols, board.rows,
+                           k == 0 ? "left" : "right");
+  }
+  if ((c[0].back() - c[0].front()).dot(c[1].back() - c[1].front()) < 0) std::reverse(c[1].begin(), c[1].end());
+  std::vector<cv::Point2f> u[2];
+  const CameraModel* cams[2] = {&calib.left, &calib.right};
+  for (int k = 0; k < 2; ++k) {
+    cv::Mat K, R, P;
+    cv::eigen2cv(cams[k]->K(), K);
+    cv::eigen2cv(Eigen::Matrix3d(k == 0 ? rect.R1 : rect.R2), R);
+    cv::eigen2cv(Eigen::Matrix<double, 3, 4>(k == 0 ? rect.P1 : rect.P2), P);
+    const cv::Mat D = (cv::Mat_<double>(1, 5) << cams[k]->k1, cams[k]->k2, cams[k]->p1, cams[k]->p2, cams[k]->k3);
+    cv::undistortPoints(c[k], u[k], K, D, R, P,
+                        cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-9));
+  }
+  std::vector<Eigen::Vector3d> out;
+  for (std::size_t i = 0; i < u[0].size(); ++i) {
+    // Rectified: same row in both images; average the rows.
+    const double y = 0.5 * (u[0][i].y + u[1][i].y), d = u[0][i].x - u[1][i].x;
+    const Eigen::Vector4d h = rect.Q * Eigen::Vector4d(u[0][i].x, y, d, 1.0);
+    out.push_back(rect.R1.transpose() * (h.head<3>() / h.w()));
+  }
+  return out;
+}
+
+}  // namespace seamhead::fw

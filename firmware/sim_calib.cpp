@@ -1,0 +1,242 @@
+#include "firmware/sim_calib.h"
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include <Eigen/Dense>
+#include <opencv2/imgcodecs.hpp>
+
+#include "firmware/config_files.h"
+#include "firmware/outputs.h"
+#include "firmware/rectification.h"
+#include "hal/sim/sim_head.h"
+
+namespace seamhead::fw {
+
+namespace {
+
+inline double Uniform(unsigned* state) {  // -1..1, deterministic
+  *state = *state * 1664525u + 1013904223u;
+  return (*state >> 8) / 8388608.0 - 1.0;
+}
+
+// Plane centred on the board: board frame (first inner corner) -> plane centre.
+Eigen::Isometry3d CornerToCentre(const BoardSpec& b) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translation() = Eigen::Vector3d(0.5 * (b.cols - 1) * b.square_mm, 0.5 * (b.rows - 1) * b.square_mm, 0);
+  return t;
+}
+
+}  // namespace
+
+Eigen::Vector3d BoardCorner(const Eigen::Isometry3d& robot_from_board, const BoardSpec& b, int col, int row) {
+  return robot_from_board * Eigen::Vector3d(col * b.square_mm, row * b.square_mm, 0);
+}
+
+Eigen::Isometry3d RandomBoardPose(const sim::RigConfig& rig, const BoardSpec& b, double near_mm, double far_mm,
+                                  double max_tilt_deg, unsigned* st) {
+  const double z = 0.5 * (near_mm + far_mm) + 0.5 * (far_mm - near_mm) * Uniform(st);
+  const double half_w = 0.5 * rig.left.width / rig.left.fx * z, half_h = 0.5 * rig.left.height / rig.left.fy * z;
+  const double bw = (b.cols + 1) * b.square_mm, bh = (b.rows + 1) * b.square_mm;
+  const double x = 0.8 * std::max(0.0, half_w - 0.6 * bw - 40) * Uniform(st);
+  const double y = 0.8 * std::max(0.0, half_h - 0.6 * bh) * Uniform(st);
+  const double k = M_PI / 180;
+  Eigen::Isometry3d centre = Eigen::Isometry3d::Identity();
+  centre.linear() = (Eigen::AngleAxisd(0.6 * max_tilt_deg * k * Uniform(st), Eigen::Vector3d::UnitZ()) *
+                     Eigen::AngleAxisd(max_tilt_deg * k * Uniform(st), Eigen::Vector3d::UnitY()) *
+                     Eigen::AngleAxisd(max_tilt_deg * k * Uniform(st), Eigen::Vector3d::UnitX()))
+                        .toRotationMatrix();
+  centre.translation() = Eigen::Vector3d(x, y, z);
+  return centre * CornerToCentre(b).inverse();  // head frame <- first inner corner
+}
+
+Status RenderBoard(sim::SimHead& head, const sim::RigConfig& rig, const Eigen::Isometry3d& robot_from_board,
+                   const BoardSpec& b, Image<std::uint8_t>* left, Image<std::uint8_t>* right) {
+  sim::Primitive board;
+  board.type = sim::Primitive::Type::kPlane;
+  board.pose = robot_from_board * CornerToCentre(b);
+  board.size = Eigen::Vector3d((b.cols + 3) * b.square_mm, (b.rows + 3) * b.square_mm, 0);
+  board.material.albedo = 0.38;  // white squares stay below saturation at the nearest pose
+  board.material.specular = 0.0;
+  board.material.checker_mm = b.square_mm;
+  board.material.checker_cols = b.cols + 1;
+  board.material.checker_rows = b.rows + 1;
+  sim::Scene scene;
+  SH_TRY(scene.Add(board));
+  SH_TRY(head.Configure(rig, scene));
+  Image<std::uint8_t> white;
+  white.Allocate(rig.projector.width, rig.projector.height);
+  white.Fill(255);
+  const Gray8 pat = white.view();
+  SH_TRY(head.projector().LoadPatterns({&pat, 1}));
+  SH_TRY(head.projector().Select(hal::Illumination::kUniform));
+  left->Allocate(rig.left.width, rig.left.height);
+  right->Allocate(rig.left.width, rig.left.height);
+  SH_TRY(head.camera().Start());
+  SH_TRY(head.camera_trigger().Pulse());
+  Result<hal::FrameInfo> info = head.camera().Retrieve(left->view(), right->view(), 100);
+  SH_TRY(head.camera().Stop());
+  return info.status();
+}
+
+Result<ChainResult> RunRegistrationChain(const sim::RigConfig& rig, const StereoCalibration& calib,
+                                         const ChainOptions& o, const std::string& dir) {
+  SH_TRY(MakeDirectory(dir));
+  SH_ASSIGN_OR_RETURN(const Rectification rect, ComputeRectification(calib, 0.0));
+  const Eigen::Isometry3d robot_from_left = rig.robot_from_head * rig.head_from_left;
+  sim::SimHead head;
+  Image<std::uint8_t> l, r;
+  unsigned st = o.seed;
+  std::uint32_t noise_state = o.seed * 2654435761u + 1u;
+  auto gauss = [&]() {  // Box-Muller on a small LCG: the robot's touch-probe noise
+    noise_state = noise_state * 1664525u + 1013904223u;
+    const double u1 = ((noise_state >> 8) + 1.0) / 16777217.0;
+    noise_state = noise_state * 1664525u + 1013904223u;
+    const double u2 = (noise_state >> 8) / 16777216.0;
+    return std::sqrt(-2 * std::log(u1)) * std::cos(2 * M_PI * u2);
+  };
+  // Measures one board: corners in the left camera frame, in (col, row) order.
+  auto measure = [&](const Eigen::Isometry3d& robot_from_board, std::vector<Eigen::Vector3d>* cam,
+                     std::vector<Eigen::Vector3d>* truth) -> Status {
+    SH_TRY(RenderBoard(head, rig, robot_from_board, o.board, &l, &r));
+    SH_ASSIGN_OR_RETURN(std::vector<Eigen::Vector3d> m, MeasureBoardCorners(calib, rect, l.view(), r.view(), o.board));
+    truth->clear();
+    for (int row = 0; row < o.board.rows; ++row)
+      for (int col = 0; col < o.board.cols; ++col) truth->push_back(BoardCorner(robot_from_board, o.board, col, row));
+    // The detector may number from the other end: compare with the truth's projection.
+    const Eigen::Vector3d first = robot_from_left.inverse() * truth->front();
+    const Eigen::Vector3d last = robot_from_left.inverse() * truth->back();
+    if ((m.front() - first).norm() > (m.front() - last).norm()) std::reverse(m.begin(), m.end());
+    *cam = m;
+    return Status::Ok();
+  };
+  ChainResult res;
+  std::vector<PointPair> pairs;
+  std::FILE* csv = std::fopen((dir + "/points.csv").c_str(), "w");
+  if (!csv) return Status::Error(Code::kUnavailable, "%s/points.csv: cannot write", dir.c_str());
+  std::fprintf(csv, "# x_cam,y_cam,z_cam,x_robot,y_robot,z_robot (mm): head-measured board corners and the robot's\n"
+                    "# touch measurements of the same corners (simulated, sigma %.3f mm per axis)\n", o.robot_noise_mm);
+  int line = 2;
+  for (int i = 0; i < o.register_poses; ++i) {
+    const Eigen::Isometry3d board = rig.robot_from_head * RandomBoardPose(rig, o.board, 520, 680, 25, &st);
+    std::vector<Eigen::Vector3d> cam, truth;
+    if (Status s = measure(board, &cam, &truth); !s.ok()) return s.WithContext("registration pose %d: ", i + 1);
+    const int c = o.board.cols - 1, rr = o.board.rows - 1;
+    for (int idx : {0, c, rr * o.board.cols, rr * o.board.cols + c, (rr / 2) * o.board.cols + c / 2}) {
+      const Eigen::Vector3d touched = truth[idx] + o.robot_noise_mm * Eigen::Vector3d(gauss(), gauss(), gauss());
+      pairs.push_back({cam[idx], touched, ++line});
+      std::fprintf(csv, "%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", cam[idx].x(), cam[idx].y(), cam[idx].z(), touched.x(),
+                   touched.y(), touched.z());
+    }
+  }
+  std::fclose(csv);
+  SH_ASSIGN_OR_RETURN(res.registration, RegisterPoints(pairs));
+  std::vector<Eigen::Vector3d> measured_all, truth_all;
+  for (int i = 0; i < o.check_poses; ++i) {
+    const Eigen::Isometry3d board = rig.robot_from_head * RandomBoardPose(rig, o.board, 500, 700, 30, &st);
+    std::vector<Eigen::Vector3d> cam, truth;
+    if (Status s = measure(board, &cam, &truth); !s.ok()) return s.WithContext("target pose %d: ", i + 1);
+    for (std::size_t k = 0; k < cam.size(); ++k) {
+      measured_all.push_back(res.registration.robot_from_cam * cam[k]);
+      truth_all.push_back(truth[k]);
+    }
+  }
+  res.targets = Errors(measured_all, truth_all);
+  res.target_count = static_cast<int>(measured_all.size());
+  return res;
+}
+
+Status RenderCalibrationImages(const sim::RigConfig& rig, const SimCalibOptions& o, const std::string& dir) {
+  if (o.poses < 3 || o.poses > 100) return Status::Error(Code::kOutOfRange, "--poses %d: must be 3..100", o.poses);
+  SH_TRY(MakeDirectory(dir));
+  const StereoCalibration truth = TrueCalibration(rig);
+  SH_TRY(SaveCalibration(dir + "/truth.yaml", truth, nullptr));
+  std::FILE* poses = std::fopen((dir + "/board_poses.yaml").c_str(), "w");
+  if (!poses) return Status::Error(Code::kUnavailable, "%s/board_poses.yaml: cannot write", dir.c_str());
+  std::fprintf(poses, "# board frame -> robot frame per image (origin at the first inner corner, x along cols,\n"
+                      "# y along rows, z into the board), 4x4 row-major, mm\nposes:\n");
+
+  std::mt19937 rng(o.seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  sim::SimHead head;
+  const int w = rig.left.width, h = rig.left.height;
+  Image<std::uint8_t> white, l, r;
+  white.Allocate(rig.projector.width, rig.projector.height);
+  white.Fill(255);
+  l.Allocate(w, h);
+  r.Allocate(w, h);
+  const double sq = o.board.square_mm;
+  const double fx = rig.left.fx;
+  for (int i = 0; i < o.poses; ++i) {
+    // Board pose in the head frame: distance 470..730 mm, spread over the
+    // common field of view, tilted up to 35 degrees.
+    const double z = 600 + 130 * u(rng);
+    const double half_w = 0.5 * w / fx * z, half_h = 0.5 * h / fx * z;
+    const double bw = (o.board.cols + 1) * sq, bh = (o.board.rows + 1) * sq;
+    const double x = 0.8 * std::max(0.0, half_w - 0.6 * bw - 40) * u(rng);
+    const double y = 0.8 * std::max(0.0, half_h - 0.6 * bh) * u(rng);
+    const double k = M_PI / 180;
+    Eigen::Isometry3d head_board = Eigen::Isometry3d::Identity();
+    head_board.linear() = (Eigen::AngleAxisd(20 * k * u(rng), Eigen::Vector3d::UnitZ()) *
+                           Eigen::AngleAxisd(35 * k * u(rng), Eigen::Vector3d::UnitY()) *
+                           Eigen::AngleAxisd(35 * k * u(rng), Eigen::Vector3d::UnitX()))
+                              .toRotationMatrix();
+    head_board.translation() = Eigen::Vector3d(x, y, z);
+    sim::Primitive board;
+    board.type = sim::Primitive::Type::kPlane;
+    board.pose = rig.robot_from_head * head_board;
+    board.size = Eigen::Vector3d((o.board.cols + 3) * sq, (o.board.rows + 3) * sq, 0);
+    board.material.albedo = 0.38;  // white squares stay below saturation at the nearest pose
+    board.material.specular = 0.0;
+    board.material.checker_mm = sq;
+    board.material.checker_cols = o.board.cols + 1;
+    board.material.checker_rows = o.board.rows + 1;
+    sim::Scene scene;
+    SH_TRY(scene.Add(board));
+    SH_TRY(head.Configure(rig, scene));
+    const Gray8 pat = white.view();
+    SH_TRY(head.projector().LoadPatterns({&pat, 1}));
+    SH_TRY(head.projector().Select(hal::Illumination::kUniform));
+    SH_TRY(head.camera().Start());
+    SH_TRY(head.camera_trigger().Pulse());
+    Result<hal::FrameInfo> info = head.camera().Retrieve(l.view(), r.view(), 100);
+    if (!info.ok()) return info.status();
+    SH_TRY(head.camera().Stop());
+    char name[64];
+    for (int cam = 0; cam < 2; ++cam) {
+      std::snprintf(name, sizeof name, "%s%02d.png", cam == 0 ? "left" : "right", i + 1);
+      const Image<std::uint8_t>& img = cam == 0 ? l : r;
+      const cv::Mat m(h, w, CV_8UC1, const_cast<std::uint8_t*>(img.data()));
+      if (!cv::imwrite(dir + "/" + name, m)) return Status::Error(Code::kUnavailable, "%s/%s: cannot write", dir.c_str(), name);
+    }
+    // Board frame as OpenCV's calibration sees it: origin at the first inner
+    // corner (local -x, -y corner of the dark square grid), x along columns.
+    Eigen::Isometry3d corner = Eigen::Isometry3d::Identity();
+    corner.translation() = Eigen::Vector3d(-0.5 * (o.board.cols - 1) * sq, -0.5 * (o.board.rows - 1) * sq, 0);
+    const Eigen::Matrix4d M = (board.pose * corner).matrix();
+    std::fprintf(poses, "  - [");
+    for (int a = 0; a < 16; ++a) std::fprintf(poses, "%.9g%s", M(a / 4, a % 4), a == 15 ? "]\n" : ", ");
+    std::fprintf(stderr, "[sim-calib] pose %2d/%d: board at %.0f mm\n", i + 1, o.poses, z);
+  }
+  std::fclose(poses);
+  return Status::Ok();
+}
+
+CalibrationErrors CompareCalibration(const StereoCalibration& e, const StereoCalibration& t) {
+  CalibrationErrors r;
+  const CameraModel* em[2] = {&e.left, &e.right};
+  const CameraModel* tm[2] = {&t.left, &t.right};
+  for (int k = 0; k < 2; ++k) {
+    r.focal_percent = std::max({r.focal_percent, 100 * std::abs(em[k]->fx - tm[k]->fx) / tm[k]->fx,
+                                100 * std::abs(em[k]->fy - tm[k]->fy) / tm[k]->fy});
+    r.principal_px = std::max(r.principal_px, std::hypot(em[k]->cx - tm[k]->cx, em[k]->cy - tm[k]->cy));
+  }
+  r.baseline_mm = std::abs(e.T.norm() - t.T.norm());
+  r.translation_mm = (e.T - t.T).norm();
+  const Eigen::AngleAxisd aa(Eigen::Matrix3d(e.R * t.R.transpose()));
+  r.rotation_deg = std::abs(aa.angle()) * 180 / M_PI;
+  return r;
+}
+
+}  // namespace seamhead::fw
