@@ -9,7 +9,8 @@ add_executable(unit_tests
   test_rectify.cpp
   test_sssd.cpp
   test_config.cpp
-  test_hal_sim.cpp)
+  test_hal_sim.cpp
+  test_registration.cpp)
 target_link_libraries(unit_tests PRIVATE seamhead_fw GTest::gtest GTest::gtest_main)
 target_compile_definitions(unit_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
 gtest_discover_tests(unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
@@ -27,6 +28,12 @@ target_link_libraries(e2e_tests PRIVATE seamhead_fw GTest::gtest GTest::gtest_ma
 target_compile_definitions(e2e_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
 add_dependencies(e2e_tests seamhead)
 gtest_discover_tests(e2e_tests PROPERTIES LABELS system DISCOVERY_TIMEOUT 60)
+
+# Calibration on real photos and the simulated calibrate -> register chain.
+add_executable(calibration_tests test_calibration.cpp)
+target_link_libraries(calibration_tests PRIVATE seamhead_fw GTest::gtest GTest::gtest_main)
+target_compile_definitions(calibration_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
+gtest_discover_tests(calibration_tests PROPERTIES LABELS system TIMEOUT 600 DISCOVERY_TIMEOUT 60)
 
 if(SEAMHEAD_BENCH)
   add_executable(bench_pipeline bench/bench_pipeline.cpp)

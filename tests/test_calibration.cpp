@@ -1,0 +1,123 @@
+// Calibration on real photos (OpenCV's stereo sample pairs) and in
+// simulation, where the truth is known: calibrate -> register -> measure.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "firmware/calibrate.h"
+#include "firmware/config_files.h"
+#include "firmware/sim_calib.h"
+#include "firmware/sim_system.h"
+#include "test_util.h"
+
+namespace seamhead {
+namespace {
+
+using test::Contains;
+const std::string kSrc = SEAMHEAD_SOURCE_DIR;
+const std::string kData = "/usr/share/doc/opencv-doc/examples/data";
+
+TEST(CalibrateRealPhotos, OpenCvStereoSampleBeatsTheSampleByAQuarter) {
+  ASSERT_TRUE(std::filesystem::exists(kData + "/stereo_calib.xml")) << "opencv-doc is not installed";
+  auto pairs = fw::PairsFromList(kData + "/stereo_calib.xml");
+  ASSERT_TRUE(pairs.ok()) << pairs.status().message();
+  EXPECT_EQ(pairs->size(), 13u);
+  auto r = fw::CalibrateStereo(*pairs, {9, 6, 25.0});
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  std::printf("opencv-doc pairs: RMS %.4f px (sample 0.634), epipolar %.4f px (sample 0.445), %zu pairs\n", r->rms_px,
+              r->epipolar_px, r->used.size());
+  EXPECT_LE(r->rms_px, 0.48);
+  EXPECT_LE(r->epipolar_px, 0.33);
+  EXPECT_EQ(r->used.size(), 13u);
+  EXPECT_NEAR(r->calib.T.norm(), 83, 3) << "25 mm squares: the baseline is about 83 mm";
+  // The written file loads as a calibration again.
+  const std::string dir = test::TempDir("cal_real");
+  ASSERT_TRUE(fw::SaveCalibrationResult(dir + "/calib.yaml", *r).ok());
+  auto back = fw::LoadCalibration(dir + "/calib.yaml");
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_NEAR(back->left.fx, r->calib.left.fx, 1e-9);
+}
+
+TEST(CalibrateRealPhotos, BadInputIsRefusedWithTheFile) {
+  auto pairs = fw::PairsFromList(kData + "/stereo_calib.xml");
+  ASSERT_TRUE(pairs.ok());
+  // A board size that does not match.
+  auto r = fw::CalibrateStereo(*pairs, {10, 7, 25.0});
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "board 10x7 not found in any of 13 pairs")) << r.status().message();
+  // Fewer than three usable pairs.
+  std::vector<fw::ImagePair> two(pairs->begin(), pairs->begin() + 2);
+  r = fw::CalibrateStereo(two, {9, 6, 25.0});
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "only 2 usable pairs")) << r.status().message();
+  // An unreadable image.
+  const std::string dir = test::TempDir("cal_bad");
+  std::ofstream(dir + "/left99.png") << "not an image";
+  std::vector<fw::ImagePair> bad = *pairs;
+  bad[4].left = dir + "/left99.png";
+  r = fw::CalibrateStereo(bad, {9, 6, 25.0});
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), dir + "/left99.png: cannot read image")) << r.status().message();
+  // A list with an odd number of images, and a board argument that is not one.
+  const auto list = test::WriteFile(dir, "list.txt", "a.png b.png\nc.png\n");
+  auto l = fw::PairsFromList(list);
+  ASSERT_FALSE(l.ok());
+  EXPECT_TRUE(Contains(l.status().message(), list + ":2:")) << l.status().message();
+  EXPECT_FALSE(fw::ParseBoard("9by6", 25).ok());
+  EXPECT_FALSE(fw::ParseBoard("9x6", -3).ok());
+}
+
+TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
+  auto rig = fw::LoadRig(kSrc + "/config/rig.yaml");
+  ASSERT_TRUE(rig.ok());
+  const std::string dir = test::TempDir("cal_sim");
+  fw::SimCalibOptions opt;
+  ASSERT_TRUE(fw::RenderCalibrationImages(*rig, opt, dir).ok());
+  auto pairs = fw::PairsFromDirectory(dir);
+  ASSERT_TRUE(pairs.ok());
+  auto r = fw::CalibrateStereo(*pairs, opt.board);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  const StereoCalibration truth = fw::TrueCalibration(*rig);
+  const fw::CalibrationErrors e = fw::CompareCalibration(r->calib, truth);
+  std::printf("sim calibration: %zu pairs, RMS %.4f px, focal %.4f %%, principal point %.3f px, baseline %.4f mm, "
+              "rotation %.5f deg\n",
+              r->used.size(), r->rms_px, e.focal_percent, e.principal_px, e.baseline_mm, e.rotation_deg);
+  EXPECT_GE(r->used.size(), 15u);
+  EXPECT_LE(e.focal_percent, 0.2);
+  EXPECT_LE(e.baseline_mm, 0.2);
+  EXPECT_LE(e.rotation_deg, 0.1);
+
+  // The plate scan through the recovered calibration still meets the target.
+  StereoCalibration recovered = r->calib;
+  recovered.robot_from_cam = truth.robot_from_cam;
+  auto scene = fw::LoadScene(kSrc + "/config/scenes/plate.yaml");
+  auto config = fw::LoadScanConfig(kSrc + "/config/scan.yaml");
+  ASSERT_TRUE(scene.ok() && config.ok());
+  auto sys = std::make_unique<fw::SimSystem>();
+  ASSERT_TRUE(sys->Configure(*rig, *scene, *config, &recovered).ok());
+  fw::ScanReport report;
+  ASSERT_TRUE(sys->engine().Scan(&report).ok());
+  const fw::DepthReport depth = sys->Evaluate();
+  std::printf("plate through recovered calibration: rms %.4f mm, mean |e| %.4f mm, valid %.4f\n", depth.rms_mm,
+              depth.mean_abs_mm, depth.valid_fraction);
+  EXPECT_LE(depth.rms_mm, 0.3);
+  EXPECT_GE(depth.valid_fraction, 0.95);
+
+  // Register the head to the robot from touched points, then measure targets.
+  auto chain = fw::RunRegistrationChain(*rig, r->calib, fw::ChainOptions{}, dir + "/chain");
+  ASSERT_TRUE(chain.ok()) << chain.status().message();
+  const fw::AxisErrors& t = chain->targets;
+  std::printf("chain targets (%d): mean |e| [%.3f %.3f %.3f] mm, max |e| [%.3f %.3f %.3f] mm\n", t.count,
+              t.mean_abs.x(), t.mean_abs.y(), t.mean_abs.z(), t.max_abs.x(), t.max_abs.y(), t.max_abs.z());
+  EXPECT_GT(t.count, 200);
+  EXPECT_LE(t.mean_abs.x(), 0.10);
+  EXPECT_LE(t.mean_abs.y(), 0.10);
+  EXPECT_LE(t.mean_abs.z(), 0.25);
+  EXPECT_LE(t.max_abs.x(), 0.3);
+  EXPECT_LE(t.max_abs.y(), 0.3);
+  EXPECT_LE(t.max_abs.z(), 0.8);
+}
+
+}  // namespace
+}  // namespace seamhead
