@@ -54,7 +54,8 @@ add_library(seamhead_fw STATIC
   firmware/replay_system.cpp
   firmware/calibrate.cpp
   firmware/sim_calib.cpp
-  firmware/registration.cpp)
+  firmware/registration.cpp
+  firmware/handeye.cpp)
 target_link_libraries(seamhead_fw PUBLIC seamhead_hal_sim seamhead_hal_replay yaml-cpp Threads::Threads ${OpenCV_LIBS})
 target_include_directories(seamhead_fw PUBLIC ${OpenCV_INCLUDE_DIRS})
 

@@ -35,3 +35,6 @@ mount:                    # head frame in the robot base frame: 600 mm above the
   position_mm: [0.0, 0.0, 600.0]
   rotation_deg: [180.0, 0.0, 0.0]
 noise_seed: 1
+tool_mount:               # when the head rides on the robot: head frame in the flange frame
+  position_mm: [0.0, -60.0, 120.0]
+  rotation_deg: [0.0, 0.0, 90.0]

@@ -116,6 +116,10 @@ Result<sim::RigConfig> LoadRig(const std::string& path) {
   }
   SH_ASSIGN_OR_RETURN(YamlNode mount, root.Child("mount"));
   SH_ASSIGN_OR_RETURN(rig.robot_from_head, mount.Pose());
+  if (root.Has("tool_mount")) {  // the head on a robot flange: head frame in the flange frame
+    SH_ASSIGN_OR_RETURN(YamlNode tool, root.Child("tool_mount"));
+    SH_ASSIGN_OR_RETURN(rig.flange_from_head, tool.Pose());
+  }
   SH_ASSIGN_OR_RETURN(int seed, root.Integer("noise_seed", 1));
   rig.noise_seed = static_cast<unsigned>(seed);
   return rig;
@@ -272,6 +276,15 @@ Result<StereoCalibration> LoadCalibration(const std::string& path) {
       return root.Error("T_robot_cam", "is not a rigid transform (rotation + translation, last row 0 0 0 1)");
     c.robot_from_cam = X;
   }
+  if (root.Has("T_flange_cam")) {
+    SH_ASSIGN_OR_RETURN(Eigen::MatrixXd X, root.Matrix("T_flange_cam", 4, 4));
+    const Eigen::Matrix3d Rr = X.topLeftCorner<3, 3>();
+    if ((Rr * Rr.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || Rr.determinant() < 0 ||
+        X(3, 0) != 0 || X(3, 1) != 0 || X(3, 2) != 0 || X(3, 3) != 1)
+      return root.Error("T_flange_cam", "is not a rigid transform (rotation + translation, last row 0 0 0 1)");
+    c.flange_from_cam = X;
+    c.has_flange_from_cam = true;
+  }
   return c;
 }
 
@@ -289,6 +302,7 @@ Status SaveCalibration(const std::string& path, const StereoCalibration& c, cons
   WriteMatrix(f, "R", c.R);
   WriteMatrix(f, "T", c.T);
   WriteMatrix(f, "T_robot_cam", c.robot_from_cam);
+  if (c.has_flange_from_cam) WriteMatrix(f, "T_flange_cam", c.flange_from_cam);
   if (rect) {
     WriteMatrix(f, "R1", rect->R1);
     WriteMatrix(f, "R2", rect->R2);

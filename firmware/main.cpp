@@ -1,10 +1,12 @@
 // seamhead command line: scan (simulated head), replay (saved capture).
 #include <cstdio>
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 #include <string>
 
 #include "firmware/calibrate.h"
+#include "firmware/handeye.h"
 #include "firmware/registration.h"
 #include "firmware/sim_calib.h"
 #include "firmware/config_files.h"
@@ -30,11 +32,14 @@ constexpr const char* kUsage =
     "  seamhead sim-calib --out <dir> [--rig <rig.yaml>] [--poses 20] [--board 9x6 --square 30]\n"
     "  seamhead register --points <file.csv> --calib <calib.yaml> --out <calib.yaml>\n"
     "  seamhead sim-chain --calib <calib.yaml> --out <dir> [--rig <rig.yaml>]\n"
+    "  seamhead handeye --poses <stations.yaml> --calib <calib.yaml> --out <calib.yaml>\n"
+    "  seamhead sim-handeye --calib <calib.yaml> --out <dir> [--rig <rig.yaml>]\n"
+    "  scan options for a head on the robot: --flange x,y,z,qw,qx,qy,qz (flange pose in the robot base, mm)\n"
     "defaults: --rig " SEAMHEAD_CONFIG_DIR "/rig.yaml, --config " SEAMHEAD_CONFIG_DIR "/scan.yaml\n";
 
 struct Options {
   std::string command, scene, out, rig = SEAMHEAD_CONFIG_DIR "/rig.yaml",
-                                   config = SEAMHEAD_CONFIG_DIR "/scan.yaml", calib, save_capture, capture, pairs, list, board, square, truth, poses, points;
+                                   config = SEAMHEAD_CONFIG_DIR "/scan.yaml", calib, save_capture, capture, pairs, list, board, square, truth, poses, points, flange;
 };
 
 int Usage(const char* why) {
@@ -76,9 +81,22 @@ int RunScan(const Options& o) {
     if (!c.ok()) return Fail(c.status());
     calib = *c;
   }
+  if (!o.flange.empty()) {
+    // The head rides on the robot: the simulated robot holds the flange there,
+    // and points reach the base frame through T_flange_cam.
+    Result<Eigen::Isometry3d> flange = fw::ParseFlangePose(o.flange);
+    if (!flange.ok()) return Fail(flange.status());
+    if (o.calib.empty()) {  // the true hand-eye of the simulated rig
+      calib = fw::TrueCalibration(*rig);
+      calib.has_flange_from_cam = true;
+      calib.flange_from_cam = (rig->flange_from_head * rig->head_from_left).matrix();
+    }
+    if (Status s = fw::ApplyFlangePose(*flange, &calib, &*rig); !s.ok()) return Fail(s.WithContext("%s: ", o.calib.c_str()));
+  }
+  const bool use_calib = !o.calib.empty() || !o.flange.empty();
   fw::SimSystem sys;
   std::fprintf(stderr, "[seamhead] configuring simulated head (tracing the scene, building tables)...\n");
-  if (Status s = sys.Configure(*rig, *scene, *config, o.calib.empty() ? nullptr : &calib); !s.ok()) return Fail(s);
+  if (Status s = sys.Configure(*rig, *scene, *config, use_calib ? &calib : nullptr); !s.ok()) return Fail(s);
   const SssdConfig& m = sys.engine().matcher_config();
   std::fprintf(stderr, "[seamhead] %d frames per scan, disparities %d..%d, window %dx%d\n", sys.engine().plan().count,
                m.min_disparity, m.min_disparity + m.num_disparities - 1, 2 * m.window_radius + 1,
@@ -215,6 +233,50 @@ int RunSimChain(const Options& o) {
   return 0;
 }
 
+void PrintHandEye(const fw::HandEyeResult& r) {
+  for (const auto& d : r.dropped) std::fprintf(stderr, "[handeye] dropped %s\n", d.c_str());
+  for (const auto& [name, rms] : r.residual_mm)
+    std::fprintf(stderr, "[handeye]   %-10s board spread %.4f mm%s\n", name.c_str(), rms, name == r.method ? "  <- kept" : "");
+  const Eigen::Vector3d t = r.flange_from_cam.translation();
+  const Eigen::Quaterniond q(r.flange_from_cam.linear());
+  std::fprintf(stderr, "[handeye] %d stations; T_flange_cam: t = [%.3f %.3f %.3f] mm, q(wxyz) = [%.6f %.6f %.6f %.6f]\n",
+               r.stations_used, t.x(), t.y(), t.z(), q.w(), q.x(), q.y(), q.z());
+  const double best = r.residual_mm.empty() ? 0 : std::min_element(r.residual_mm.begin(), r.residual_mm.end(),
+      [](const auto& a, const auto& b) { return a.second < b.second; })->second;
+  std::fprintf(stderr, "[handeye] verdict: %s\n", r.stations_used < 8 ? "marginal: use 10 or more stations with varied orientations"
+                                                   : best < 0.3 ? "good" : best < 1.0 ? "marginal: board spread above 0.3 mm"
+                                                   : "redo: board spread above 1 mm (check the pose convention)");
+}
+
+int RunHandEye(const Options& o) {
+  Result<StereoCalibration> calib = fw::LoadCalibration(o.calib);
+  if (!calib.ok()) return Fail(calib.status());
+  Result<fw::HandEyeInput> in = fw::LoadStations(o.poses);
+  if (!in.ok()) return Fail(in.status());
+  Result<fw::HandEyeResult> r = fw::SolveHandEye(*in, *calib);
+  if (!r.ok()) return Fail(r.status());
+  PrintHandEye(*r);
+  calib->has_flange_from_cam = true;
+  calib->flange_from_cam = r->flange_from_cam.matrix();
+  if (Status s = fw::SaveCalibration(o.out, *calib, nullptr); !s.ok()) return Fail(s);
+  std::fprintf(stderr, "[handeye] wrote T_flange_cam to %s\n", o.out.c_str());
+  return 0;
+}
+
+int RunSimHandEye(const Options& o) {
+  Result<sim::RigConfig> rig = fw::LoadRig(o.rig);
+  if (!rig.ok()) return Fail(rig.status());
+  Result<StereoCalibration> calib = fw::LoadCalibration(o.calib);
+  if (!calib.ok()) return Fail(calib.status());
+  Result<fw::HandEyeSimResult> r = fw::RunHandEyeSimulation(*rig, *calib, fw::HandEyeSimOptions{}, o.out);
+  if (!r.ok()) return Fail(r.status());
+  PrintHandEye(r->solve);
+  std::fprintf(stderr, "[sim-handeye] T_flange_cam against the truth: %.3f mm, %.4f deg\n", r->translation_error_mm,
+               r->rotation_error_deg);
+  PrintAxisTable("sim-handeye targets", r->targets);
+  return 0;
+}
+
 int RunReplay(const Options& o) {
   Result<fw::ScanConfig> config = fw::LoadScanConfig(o.config);
   if (!config.ok()) return Fail(config.status());
@@ -259,6 +321,7 @@ int main(int argc, char** argv) {
     else if (a == "--truth") ok = value(&o.truth);
     else if (a == "--poses") ok = value(&o.poses);
     else if (a == "--points") ok = value(&o.points);
+    else if (a == "--flange") ok = value(&o.flange);
     else if (!a.empty() && a[0] != '-' && o.capture.empty()) o.capture = a;
     else return Usage(("unknown argument '" + a + "'").c_str());
     if (!ok) return Usage(("'" + a + "' needs a value").c_str());
@@ -272,6 +335,14 @@ int main(int argc, char** argv) {
     if (o.capture.empty()) return Usage("replay needs a capture directory");
     if (o.out.empty()) return Usage("replay needs --out <dir>");
     return RunReplay(o);
+  }
+  if (o.command == "handeye") {
+    if (o.poses.empty() || o.calib.empty() || o.out.empty()) return Usage("handeye needs --poses, --calib and --out");
+    return RunHandEye(o);
+  }
+  if (o.command == "sim-handeye") {
+    if (o.calib.empty() || o.out.empty()) return Usage("sim-handeye needs --calib and --out");
+    return RunSimHandEye(o);
   }
   if (o.command == "register") {
     if (o.points.empty() || o.calib.empty() || o.out.empty()) return Usage("register needs --points, --calib and --out");

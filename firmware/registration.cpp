@@ -58,6 +58,17 @@ AxisErrors Errors(const std::vector<Eigen::Vector3d>& m, const std::vector<Eigen
   return e;
 }
 
+void MatchNearest(const std::vector<Eigen::Vector3d>& measured, std::vector<Eigen::Vector3d>* truth) {
+  std::vector<Eigen::Vector3d> out;
+  for (const Eigen::Vector3d& m : measured) {
+    std::size_t best = 0;
+    for (std::size_t k = 1; k < truth->size(); ++k)
+      if (((*truth)[k] - m).squaredNorm() < ((*truth)[best] - m).squaredNorm()) best = k;
+    out.push_back((*truth)[best]);
+  }
+  *truth = out;
+}
+
 Result<Registration> RegisterPoints(const std::vector<PointPair>& all, double reject_mm) {
   if (all.size() < 4) return Status::Error(Code::kInvalidArgument, "registration: %zu pairs, need at least 4", all.size());
   std::vector<PointPair> kept = all;
@@ -118,7 +129,25 @@ Result<std::vector<Eigen::Vector3d>> MeasureBoardCorners(const StereoCalibration
       return Status::Error(Code::kNotFound, "board %dx%d not found in the %s image", board.cols, board.rows,
                            k == 0 ? "left" : "right");
   }
-  if ((c[0].back() - c[0].front()).dot(c[1].back() - c[1].front()) < 0) std::reverse(c[1].begin(), c[1].end());
+  // One board frame for every view, whatever order the detector chose:
+  // right-handed with z toward the camera (in the image, x along a row and y
+  // along a column turn counter-clockwise), and the square diagonally outside
+  // corner 0 dark.
+  const int cols = board.cols, rows = board.rows;
+  for (int k = 0; k < 2; ++k) {
+    std::vector<cv::Point2f>& p = c[k];
+    const cv::Point2f ex = p[1] - p[0], ey = p[cols] - p[0];
+    if (ex.x * ey.y - ex.y * ey.x > 0)
+      for (int r = 0; r < rows; ++r) std::reverse(p.begin() + r * cols, p.begin() + (r + 1) * cols);
+    const cv::Mat m(img[k].height, img[k].width, CV_8UC1, const_cast<std::uint8_t*>(img[k].data), img[k].stride);
+    auto outside = [&](std::size_t first, std::size_t along_row, std::size_t along_col) {
+      const cv::Point2f q = p[first] + 0.5f * ((p[first] - p[along_row]) + (p[first] - p[along_col]));
+      const int x = std::clamp(static_cast<int>(q.x), 1, m.cols - 2), y = std::clamp(static_cast<int>(q.y), 1, m.rows - 2);
+      return cv::mean(m(cv::Rect(x - 1, y - 1, 3, 3)))[0];
+    };
+    const std::size_t n = p.size();
+    if (outside(0, 1, cols) > outside(n - 1, n - 2, n - 1 - cols)) std::reverse(p.begin(), p.end());
+  }
   std::vector<cv::Point2f> u[2];
   const CameraModel* cams[2] = {&calib.left, &calib.right};
   for (int k = 0; k < 2; ++k) {

@@ -30,6 +30,8 @@ struct AxisErrors {
   int count = 0;
 };
 AxisErrors Errors(const std::vector<Eigen::Vector3d>& measured, const std::vector<Eigen::Vector3d>& truth);
+// Reorders `truth` so that truth[i] is the point nearest to measured[i].
+void MatchNearest(const std::vector<Eigen::Vector3d>& measured, std::vector<Eigen::Vector3d>* truth);
 
 struct Registration {
   Eigen::Isometry3d robot_from_cam = Eigen::Isometry3d::Identity();
@@ -43,7 +45,9 @@ struct Registration {
 Result<Registration> RegisterPoints(const std::vector<PointPair>& pairs, double reject_mm = 1.0);
 
 // Inner corners of a chessboard seen in a raw stereo pair, triangulated in
-// the left camera frame (mm), in the detector's order.
+// the left camera frame (mm), row by row in the board frame: x along the
+// `cols` direction, y along the rows, z toward the camera, corner 0 the one
+// whose diagonally outside square is dark.
 Result<std::vector<Eigen::Vector3d>> MeasureBoardCorners(const StereoCalibration& calib, const Rectification& rect,
                                                          Gray8 left, Gray8 right, const BoardSpec& board);
 

@@ -104,10 +104,13 @@ Result<ChainResult> RunRegistrationChain(const sim::RigConfig& rig, const Stereo
     truth->clear();
     for (int row = 0; row < o.board.rows; ++row)
       for (int col = 0; col < o.board.cols; ++col) truth->push_back(BoardCorner(robot_from_board, o.board, col, row));
-    // The detector may number from the other end: compare with the truth's projection.
-    const Eigen::Vector3d first = robot_from_left.inverse() * truth->front();
-    const Eigen::Vector3d last = robot_from_left.inverse() * truth->back();
-    if ((m.front() - first).norm() > (m.front() - last).norm()) std::reverse(m.begin(), m.end());
+    // Pair each measured corner with its true corner (nearest in the true
+    // left camera frame; corners are a square apart, errors a fraction of a mm).
+    std::vector<Eigen::Vector3d> truth_left;
+    for (const Eigen::Vector3d& p : *truth) truth_left.push_back(robot_from_left.inverse() * p);
+    MatchNearest(m, &truth_left);
+    for (Eigen::Vector3d& p : truth_left) p = robot_from_left * p;
+    *truth = truth_left;
     *cam = m;
     return Status::Ok();
   };

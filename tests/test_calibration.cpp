@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "firmware/calibrate.h"
+#include "firmware/handeye.h"
 #include "firmware/config_files.h"
 #include "firmware/sim_calib.h"
 #include "firmware/sim_system.h"
@@ -117,6 +118,40 @@ TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
   EXPECT_LE(t.max_abs.x(), 0.3);
   EXPECT_LE(t.max_abs.y(), 0.3);
   EXPECT_LE(t.max_abs.z(), 0.8);
+
+  // Head on the robot: hand-eye from 12 stations around a fixed board (robot
+  // pose noise 0.05 mm, 0.01 deg), then targets seen from new flange poses.
+  auto he = fw::RunHandEyeSimulation(*rig, r->calib, fw::HandEyeSimOptions{}, dir + "/handeye");
+  ASSERT_TRUE(he.ok()) << he.status().message();
+  const fw::AxisErrors& h = he->targets;
+  std::printf("hand-eye (%s, %d stations): T_flange_cam off by %.3f mm, %.4f deg; targets mean |e| [%.3f %.3f %.3f] "
+              "mm, max |e| [%.3f %.3f %.3f] mm\n",
+              he->solve.method.c_str(), he->solve.stations_used, he->translation_error_mm, he->rotation_error_deg,
+              h.mean_abs.x(), h.mean_abs.y(), h.mean_abs.z(), h.max_abs.x(), h.max_abs.y(), h.max_abs.z());
+  EXPECT_EQ(he->solve.residual_mm.size(), 5u) << "all five OpenCV methods compared";
+  EXPECT_LE(he->translation_error_mm, 0.3);
+  EXPECT_LE(he->rotation_error_deg, 0.05);
+  // The robot's own pose noise (0.01 deg at ~0.7 m is 0.12 mm) dominates here.
+  EXPECT_LE(h.mean_abs.maxCoeff(), 0.2);
+  EXPECT_LE(h.max_abs.maxCoeff(), 0.6);
+
+  // A scan from a flange pose reports the plate in the robot base frame.
+  StereoCalibration on_robot = r->calib;
+  on_robot.has_flange_from_cam = true;
+  on_robot.flange_from_cam = he->solve.flange_from_cam.matrix();
+  sim::RigConfig moved = *rig;
+  const Eigen::Isometry3d flange = rig->robot_from_head * rig->flange_from_head.inverse();
+  ASSERT_TRUE(fw::ApplyFlangePose(flange, &on_robot, &moved).ok());
+  auto sys2 = std::make_unique<fw::SimSystem>();
+  ASSERT_TRUE(sys2->Configure(moved, *scene, *config, &on_robot).ok());
+  ASSERT_TRUE(sys2->engine().Scan(&report).ok());
+  const PointBuffer& pts = sys2->engine().points();
+  const double ny = -std::sin(15 * M_PI / 180), nz = std::cos(15 * M_PI / 180);
+  double mean = 0;
+  for (int i = 0; i < pts.count; ++i) mean += std::abs(ny * pts.xyz[3 * i + 1] + nz * pts.xyz[3 * i + 2]) / pts.count;
+  std::printf("scan through hand-eye: %d points, mean distance to the true plate %.3f mm\n", pts.count, mean);
+  EXPECT_GT(pts.count, 1000000);
+  EXPECT_LT(mean, 0.4);
 }
 
 }  // namespace

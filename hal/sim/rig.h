@@ -35,6 +35,8 @@ struct RigConfig {
   Eigen::Isometry3d head_from_right = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d head_from_projector = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d robot_from_head = Eigen::Isometry3d::Identity();
+  // When the head rides on a robot: its frame in the flange frame (truth for hand-eye).
+  Eigen::Isometry3d flange_from_head = Eigen::Isometry3d::Identity();
   Radiometry radiometry;
   unsigned noise_seed = 1;
 };
