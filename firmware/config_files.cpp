@@ -35,6 +35,11 @@ Result<sim::Material> ReadMaterial(const YamlNode& obj) {
   if (m.albedo < 0 || m.albedo > 1) return n.Error("albedo", "must be within 0..1");
   if (m.specular < 0 || m.specular > 1) return n.Error("specular", "must be within 0..1");
   if (m.shininess < 1) return n.Error("shininess", "must be at least 1");
+  SH_ASSIGN_OR_RETURN(m.checker_mm, n.Number("checker_mm", 0.0));
+  SH_ASSIGN_OR_RETURN(m.checker_cols, n.Integer("checker_cols", 0));
+  SH_ASSIGN_OR_RETURN(m.checker_rows, n.Integer("checker_rows", 0));
+  SH_ASSIGN_OR_RETURN(m.dark_albedo, n.Number("dark_albedo", m.dark_albedo));
+  if (m.checker_mm < 0 || m.checker_cols < 0 || m.checker_rows < 0) return n.Error("checker_mm", "and checker_cols/rows must not be negative");
   return m;
 }
 
@@ -138,6 +143,7 @@ Result<sim::Scene> LoadScene(const std::string& path) {
     SH_ASSIGN_OR_RETURN(std::string type, o.String("type"));
     SH_ASSIGN_OR_RETURN(prim.pose, o.Pose());
     SH_ASSIGN_OR_RETURN(prim.material, ReadMaterial(o));
+    if (prim.material.checker_mm > 0 && type != "plane") return o.Error("material", "has a checker, which only planes can carry");
     if (type == "plane") {
       prim.type = sim::Primitive::Type::kPlane;
       if (o.Has("size_mm")) {
