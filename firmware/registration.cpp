@@ -71,6 +71,11 @@ void MatchNearest(const std::vector<Eigen::Vector3d>& measured, std::vector<Eige
 
 Result<Registration> RegisterPoints(const std::vector<PointPair>& all, double reject_mm) {
   if (all.size() < 4) return Status::Error(Code::kInvalidArgument, "registration: %zu pairs, need at least 4", all.size());
+  for (std::size_t i = 0; i < all.size(); ++i)
+    for (std::size_t j = i + 1; j < all.size(); ++j)
+      if ((all[i].cam - all[j].cam).norm() < 0.5 || (all[i].robot - all[j].robot).norm() < 0.5)
+        return Status::Error(Code::kInvalidArgument, "lines %d and %d are the same point (closer than 0.5 mm)",
+                             all[i].line, all[j].line);
   std::vector<PointPair> kept = all;
   Registration reg;
   auto fit = [](const std::vector<PointPair>& p, std::size_t skip) -> Result<RigidFit> {

@@ -5,6 +5,7 @@
 #include <random>
 
 #include "algo/rigid_fit.h"
+#include "firmware/handeye.h"
 #include "firmware/registration.h"
 #include "test_util.h"
 
@@ -89,6 +90,52 @@ TEST(Registration, PointFileErrorsNameTheLine) {
   r = fw::ReadPointPairs(p);
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(Contains(r.status().message(), "at least 4")) << r.status().message();
+}
+
+TEST(Registration, DegeneratePointFilesNameTheLines) {
+  const std::string dir = test::TempDir("degenerate");
+  auto p = test::WriteFile(dir, "dup.csv", "# duplicated\n0,0,600,1,2,3\n50,0,600,51,2,3\n0,40,610,1,42,13\n50,0,600,51,2,3\n");
+  auto pairs = fw::ReadPointPairs(p);
+  ASSERT_TRUE(pairs.ok());
+  auto r = fw::RegisterPoints(*pairs);
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "lines 3 and 5 are the same point")) << r.status().message();
+  p = test::WriteFile(dir, "line.csv", "0,0,600,0,0,0\n10,0,600,10,0,0\n20,0,600,20,0,0\n30,0,600,30,0,0\n40,0,600,40,0,0\n");
+  pairs = fw::ReadPointPairs(p);
+  ASSERT_TRUE(pairs.ok());
+  r = fw::RegisterPoints(*pairs);
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "collinear")) << r.status().message();
+  EXPECT_TRUE(Contains(r.status().message(), "lines 1..5")) << r.status().message();
+}
+
+TEST(HandEye, StationFileRefusesBadRotations) {
+  const std::string dir = test::TempDir("stations");
+  const std::string head = "board: {cols: 9, rows: 6, square_mm: 30}\nstations:\n";
+  const std::string ok = "  - {left: a.png, right: b.png, flange_position_mm: [1, 2, 3], flange_quaternion_wxyz: [1, 0, 0, 0]}\n";
+  auto p = test::WriteFile(dir, "a.yaml", head + ok + ok +
+      "  - {left: a.png, right: b.png, flange_position_mm: [1, 2, 3], flange_rotation: [1, 0, 0, 0, 1, 0, 0, 0.2, 1]}\n");
+  auto r = fw::LoadStations(p);
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "stations[2].flange_rotation' is not a rotation matrix")) << r.status().message();
+  p = test::WriteFile(dir, "b.yaml", head + ok + ok +
+      "  - {left: a.png, right: b.png, flange_position_mm: [1, 2, 3], flange_quaternion_wxyz: [0.9, 0.1, 0, 0]}\n");
+  r = fw::LoadStations(p);
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "not a unit quaternion")) << r.status().message();
+  p = test::WriteFile(dir, "c.yaml", head + ok + ok + "  - {left: a.png, right: b.png, flange_position_mm: [1, 2, 3]}\n");
+  r = fw::LoadStations(p);
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "needs exactly one of")) << r.status().message();
+  p = test::WriteFile(dir, "d.yaml", head + ok + ok + ok);
+  r = fw::LoadStations(p);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(r->stations.size(), 3u);
+  EXPECT_EQ(r->stations[0].left, dir + "/a.png");
+  EXPECT_FALSE(fw::ParseFlangePose("1,2,3,0.5,0,0,0").ok());
+  auto f = fw::ParseFlangePose("100,0,600,0,1,0,0");
+  ASSERT_TRUE(f.ok());
+  EXPECT_NEAR(f->linear()(1, 1), -1.0, 1e-12);  // 180 degrees about x
 }
 
 }  // namespace
