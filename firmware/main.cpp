@@ -213,12 +213,17 @@ int RunSimChain(const Options& o) {
   if (!rig.ok()) return Fail(rig.status());
   Result<StereoCalibration> calib = fw::LoadCalibration(o.calib);
   if (!calib.ok()) return Fail(calib.status());
-  Result<fw::ChainResult> r = fw::RunRegistrationChain(*rig, *calib, fw::ChainOptions{}, o.out);
+  Result<fw::ScanConfig> config = fw::LoadScanConfig(o.config);
+  if (!config.ok()) return Fail(config.status());
+  fw::ChainOptions options;
+  options.scan = *config;
+  Result<fw::ChainResult> r = fw::RunRegistrationChain(*rig, *calib, options, o.out);
   if (!r.ok()) return Fail(r.status());
   std::fprintf(stderr, "[sim-chain] registration from %s/points.csv: rms %.3f mm, %zu rejected\n", o.out.c_str(),
                r->registration.rms_mm, r->registration.rejected_lines.size());
   PrintAxisTable("sim-chain registration held-out", r->registration.held_out);
-  PrintAxisTable("sim-chain targets", r->targets);
+  PrintAxisTable("sim-chain targets, triangulated corners", r->targets);
+  PrintAxisTable("sim-chain targets, located in scans", r->scan_targets);
   calib->robot_from_cam = r->registration.robot_from_cam.matrix();
   if (Status s = fw::SaveCalibration(o.out + "/calib.yaml", *calib, nullptr); !s.ok()) return Fail(s);
   std::FILE* f = std::fopen((o.out + "/chain.json").c_str(), "w");

@@ -10,6 +10,8 @@
 #include "firmware/config_files.h"
 #include "firmware/outputs.h"
 #include "firmware/rectification.h"
+#include "firmware/sim_system.h"
+#include <opencv2/core.hpp>
 #include "hal/sim/sim_head.h"
 
 namespace seamhead::fw {
@@ -147,6 +149,77 @@ Result<ChainResult> RunRegistrationChain(const sim::RigConfig& rig, const Stereo
   }
   res.targets = Errors(measured_all, truth_all);
   res.target_count = static_cast<int>(measured_all.size());
+
+  // The same kind of targets measured by full scans: the board (printed in
+  // grey and white so the patterns stay visible on it) on a matte table, the
+  // corners found in the rectified uniform image and located in 3-D through
+  // the scan's own disparity map.
+  std::vector<Eigen::Vector3d> scan_measured, scan_truth;
+  for (int i = 0; i < o.scan_poses; ++i) {
+    const Eigen::Isometry3d board_pose = rig.robot_from_head * RandomBoardPose(rig, o.board, 540, 660, 20, &st);
+    sim::Primitive board;
+    board.type = sim::Primitive::Type::kPlane;
+    Eigen::Isometry3d centre = Eigen::Isometry3d::Identity();
+    centre.translation() = Eigen::Vector3d(0.5 * (o.board.cols - 1) * o.board.square_mm,
+                                           0.5 * (o.board.rows - 1) * o.board.square_mm, 0);
+    board.pose = board_pose * centre;
+    board.size = Eigen::Vector3d((o.board.cols + 3) * o.board.square_mm, (o.board.rows + 3) * o.board.square_mm, 0);
+    board.material.albedo = 0.40;
+    board.material.dark_albedo = 0.14;
+    board.material.specular = 0.0;
+    board.material.checker_mm = o.board.square_mm;
+    board.material.checker_cols = o.board.cols + 1;
+    board.material.checker_rows = o.board.rows + 1;
+    sim::Primitive table;
+    table.type = sim::Primitive::Type::kPlane;
+    table.pose.translation() = Eigen::Vector3d(0, 0, -120);
+    table.material.albedo = 0.3;
+    table.material.specular = 0.05;
+    sim::Scene scene;
+    SH_TRY(scene.Add(board));
+    SH_TRY(scene.Add(table));
+    StereoCalibration c = calib;
+    c.robot_from_cam = res.registration.robot_from_cam.matrix();
+    ScanConfig sc = o.scan;
+    sc.near_mm = 480;
+    sc.far_mm = 760;
+    auto sys = std::make_unique<SimSystem>();
+    SH_TRY(sys->Configure(rig, scene, sc, &c).WithContext("scan pose %d: ", i + 1));
+    ScanReport rep;
+    SH_TRY(sys->engine().Scan(&rep).WithContext("scan pose %d: ", i + 1));
+    const ScanEngine& e = sys->engine();
+    const int uni = e.plan().Find(hal::Illumination::kUniform);
+    if (uni < 0) return Status::Error(Code::kInvalidArgument, "scan targets need a uniform frame in the plan");
+    const Gray8 g = e.rectified(uni, 0);
+    const cv::Mat img(g.height, g.width, CV_8UC1, const_cast<std::uint8_t*>(g.data), g.stride);
+    std::vector<cv::Point2f> corners;
+    if (!FindBoardCorners(img, o.board, &corners))
+      return Status::Error(Code::kNotFound, "scan pose %d: board not found in the rectified uniform image", i + 1);
+    const ImageView<const float> disp = e.disparity();
+    const Rectification& rect_s = e.rectification();
+    std::vector<Eigen::Vector3d> cam_pts;
+    for (const cv::Point2f& q : corners) {
+      const int x0 = static_cast<int>(std::floor(q.x)), y0 = static_cast<int>(std::floor(q.y));
+      if (x0 < 0 || y0 < 0 || x0 + 1 >= disp.width || y0 + 1 >= disp.height) continue;
+      const float d00 = disp.at(x0, y0), d10 = disp.at(x0 + 1, y0), d01 = disp.at(x0, y0 + 1), d11 = disp.at(x0 + 1, y0 + 1);
+      if (!IsValidDisparity(d00) || !IsValidDisparity(d10) || !IsValidDisparity(d01) || !IsValidDisparity(d11)) continue;
+      const double ax = q.x - x0, ay = q.y - y0;
+      const double d = (1 - ay) * ((1 - ax) * d00 + ax * d10) + ay * ((1 - ax) * d01 + ax * d11);
+      const Eigen::Vector4d h = rect_s.Q * Eigen::Vector4d(q.x, q.y, d, 1.0);
+      cam_pts.push_back(rect_s.R1.transpose() * (h.head<3>() / h.w()));
+    }
+    std::vector<Eigen::Vector3d> truth_left;
+    for (int row = 0; row < o.board.rows; ++row)
+      for (int col = 0; col < o.board.cols; ++col)
+        truth_left.push_back(robot_from_left.inverse() * BoardCorner(board_pose, o.board, col, row));
+    MatchNearest(cam_pts, &truth_left);
+    for (std::size_t k = 0; k < cam_pts.size(); ++k) {
+      scan_measured.push_back(res.registration.robot_from_cam * cam_pts[k]);
+      scan_truth.push_back(robot_from_left * truth_left[k]);
+    }
+  }
+  res.scan_targets = Errors(scan_measured, scan_truth);
+  res.scan_target_count = static_cast<int>(scan_measured.size());
   return res;
 }
 

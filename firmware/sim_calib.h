@@ -8,6 +8,7 @@
 #include "algo/calibration.h"
 #include "firmware/calibrate.h"
 #include "firmware/registration.h"
+#include "firmware/scan_engine.h"
 #include "hal/sim/sim_head.h"
 #include "hal/sim/rig.h"
 
@@ -40,11 +41,15 @@ struct ChainOptions {
   double robot_noise_mm = 0.05;  // sigma per axis of the robot's touch measurement
   BoardSpec board{9, 6, 30.0};
   unsigned seed = 11;
+  int scan_poses = 3;         // boards also measured by full spacetime scans (0: skip)
+  ScanConfig scan;            // configuration of those scans
 };
 struct ChainResult {
   Registration registration;
-  AxisErrors targets;          // per-axis errors of the measured targets in the robot frame
+  AxisErrors targets;          // corners triangulated from the uniform images, robot frame
   int target_count = 0;
+  AxisErrors scan_targets;     // corners located in the scan's disparity map, robot frame
+  int scan_target_count = 0;
 };
 // Calibrated head -> registration from touched points -> targets measured in
 // the robot frame, all against the simulator's truth. Writes points.csv.

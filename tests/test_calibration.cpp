@@ -106,7 +106,9 @@ TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
   EXPECT_GE(depth.valid_fraction, 0.95);
 
   // Register the head to the robot from touched points, then measure targets.
-  auto chain = fw::RunRegistrationChain(*rig, r->calib, fw::ChainOptions{}, dir + "/chain");
+  fw::ChainOptions chain_options;
+  chain_options.scan = *config;
+  auto chain = fw::RunRegistrationChain(*rig, r->calib, chain_options, dir + "/chain");
   ASSERT_TRUE(chain.ok()) << chain.status().message();
   const fw::AxisErrors& t = chain->targets;
   std::printf("chain targets (%d): mean |e| [%.3f %.3f %.3f] mm, max |e| [%.3f %.3f %.3f] mm\n", t.count,
@@ -118,6 +120,17 @@ TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
   EXPECT_LE(t.max_abs.x(), 0.3);
   EXPECT_LE(t.max_abs.y(), 0.3);
   EXPECT_LE(t.max_abs.z(), 0.8);
+  // The same targets located by full spacetime scans (disparity at the corner).
+  const fw::AxisErrors& sc = chain->scan_targets;
+  std::printf("chain targets in scans (%d): mean |e| [%.3f %.3f %.3f] mm, max |e| [%.3f %.3f %.3f] mm\n", sc.count,
+              sc.mean_abs.x(), sc.mean_abs.y(), sc.mean_abs.z(), sc.max_abs.x(), sc.max_abs.y(), sc.max_abs.z());
+  EXPECT_GT(sc.count, 100);
+  EXPECT_LE(sc.mean_abs.x(), 0.10);
+  EXPECT_LE(sc.mean_abs.y(), 0.10);
+  EXPECT_LE(sc.mean_abs.z(), 0.25);
+  EXPECT_LE(sc.max_abs.x(), 0.3);
+  EXPECT_LE(sc.max_abs.y(), 0.3);
+  EXPECT_LE(sc.max_abs.z(), 0.8);
 
   // Head on the robot: hand-eye from 12 stations around a fixed board (robot
   // pose noise 0.05 mm, 0.01 deg), then targets seen from new flange poses.
