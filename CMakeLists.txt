@@ -59,7 +59,7 @@ add_library(seamhead_fw STATIC
 target_link_libraries(seamhead_fw PUBLIC seamhead_hal_sim seamhead_hal_replay yaml-cpp Threads::Threads ${OpenCV_LIBS})
 target_include_directories(seamhead_fw PUBLIC ${OpenCV_INCLUDE_DIRS})
 
-add_executable(seamhead firmware/main.cpp)
+add_executable(seamhead firmware/main.cpp firmware/cli_scan.cpp firmware/cli_calibration.cpp)
 target_link_libraries(seamhead PRIVATE seamhead_fw)
 target_compile_definitions(seamhead PRIVATE SEAMHEAD_CONFIG_DIR="${CMAKE_SOURCE_DIR}/config")
 

@@ -43,6 +43,18 @@ Result<sim::Material> ReadMaterial(const YamlNode& obj) {
   return m;
 }
 
+bool IsRotation(const Eigen::Matrix3d& R) {
+  return (R * R.transpose() - Eigen::Matrix3d::Identity()).norm() <= 1e-6 && R.determinant() > 0;
+}
+
+// A 4x4 rigid transform: rotation block, translation, last row 0 0 0 1.
+Result<Eigen::Matrix4d> ReadRigid(const YamlNode& root, const char* key) {
+  SH_ASSIGN_OR_RETURN(Eigen::MatrixXd X, root.Matrix(key, 4, 4));
+  if (!IsRotation(X.topLeftCorner<3, 3>()) || X(3, 0) != 0 || X(3, 1) != 0 || X(3, 2) != 0 || X(3, 3) != 1)
+    return root.Error(key, "is not a rigid transform (rotation + translation, last row 0 0 0 1)");
+  return Eigen::Matrix4d(X);
+}
+
 void WriteMatrix(std::FILE* f, const char* name, const Eigen::MatrixXd& m) {
   std::fprintf(f, "%s: !!opencv-matrix\n   rows: %d\n   cols: %d\n   dt: d\n   data: [ ", name,
                static_cast<int>(m.rows()), static_cast<int>(m.cols()));
@@ -268,27 +280,16 @@ Result<StereoCalibration> LoadCalibration(const std::string& path) {
     m.k1 = d[0]; m.k2 = d[1]; m.p1 = d[2]; m.p2 = d[3]; m.k3 = rows * cols >= 5 ? d[4] : 0;
   }
   SH_ASSIGN_OR_RETURN(Eigen::MatrixXd R, root.Matrix("R", 3, 3));
-  if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
-    return root.Error("R", "is not a rotation matrix");
+  if (!IsRotation(R)) return root.Error("R", "is not a rotation matrix");
   c.R = R;
   SH_ASSIGN_OR_RETURN(Eigen::MatrixXd T, root.Matrix("T", 3, 1));
   c.T = T;
   if (c.T.norm() < 1.0) return root.Error("T", "is shorter than 1 mm: T must be in mm");
   if (root.Has("T_robot_cam")) {
-    SH_ASSIGN_OR_RETURN(Eigen::MatrixXd X, root.Matrix("T_robot_cam", 4, 4));
-    const Eigen::Matrix3d Rr = X.topLeftCorner<3, 3>();
-    if ((Rr * Rr.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || Rr.determinant() < 0 ||
-        X(3, 0) != 0 || X(3, 1) != 0 || X(3, 2) != 0 || X(3, 3) != 1)
-      return root.Error("T_robot_cam", "is not a rigid transform (rotation + translation, last row 0 0 0 1)");
-    c.robot_from_cam = X;
+    SH_ASSIGN_OR_RETURN(c.robot_from_cam, ReadRigid(root, "T_robot_cam"));
   }
   if (root.Has("T_flange_cam")) {
-    SH_ASSIGN_OR_RETURN(Eigen::MatrixXd X, root.Matrix("T_flange_cam", 4, 4));
-    const Eigen::Matrix3d Rr = X.topLeftCorner<3, 3>();
-    if ((Rr * Rr.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || Rr.determinant() < 0 ||
-        X(3, 0) != 0 || X(3, 1) != 0 || X(3, 2) != 0 || X(3, 3) != 1)
-      return root.Error("T_flange_cam", "is not a rigid transform (rotation + translation, last row 0 0 0 1)");
-    c.flange_from_cam = X;
+    SH_ASSIGN_OR_RETURN(c.flange_from_cam, ReadRigid(root, "T_flange_cam"));
     c.has_flange_from_cam = true;
   }
   return c;
