@@ -9,10 +9,10 @@
 namespace seamhead {
 
 struct StereoCalibration {
-  int width = 0, height = 0;                // image size, px
-  CameraModel left, right;                  // M1 D1, M2 D2
-  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();  // x_right = R * x_left + T
-  Eigen::Vector3d T = Eigen::Vector3d::Zero();      // mm
+  int width = 0, height = 0;                                     // image size, px
+  CameraModel left, right;                                       // M1 D1, M2 D2
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();               // x_right = R * x_left + T
+  Eigen::Vector3d T = Eigen::Vector3d::Zero();                   // mm
   Eigen::Matrix4d robot_from_cam = Eigen::Matrix4d::Identity();  // T_robot_cam: left cam mm -> robot mm
   // Head carried by the robot: T_flange_cam maps left-camera mm to flange mm
   // (hand-eye). With a flange pose T_robot_flange, T_robot_cam = T_robot_flange * T_flange_cam.

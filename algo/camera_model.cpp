@@ -1,8 +1,7 @@
 #include "algo/camera_model.h"
 
-#include <cmath>
-
 #include <Eigen/LU>
+#include <cmath>
 
 namespace seamhead {
 

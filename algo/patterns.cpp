@@ -11,8 +11,8 @@ Status ValidateSawtooth(const SawtoothConfig& c) {
     return Status::Error(Code::kOutOfRange, "patterns.levels = %d, must be 1..%d", c.levels,
                          limits::kMaxPatternLevels);
   if (2 * c.levels > limits::kMaxPatternFrames)
-    return Status::Error(Code::kOutOfRange, "patterns.levels = %d gives more than %d frames",
-                         c.levels, limits::kMaxPatternFrames);
+    return Status::Error(Code::kOutOfRange, "patterns.levels = %d gives more than %d frames", c.levels,
+                         limits::kMaxPatternFrames);
   const double finest = c.coarsest_period_px / std::ldexp(1.0, c.levels - 1);
   if (!(finest >= 4.0))
     return Status::Error(Code::kOutOfRange,

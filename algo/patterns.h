@@ -15,11 +15,13 @@
 namespace seamhead {
 
 struct SawtoothConfig {
-  int levels = 4;                 // number of levels, 1 .. limits::kMaxPatternLevels
-  double coarsest_period_px = 128; // period of level 0, projector px; the finest must stay >= 4
+  int levels = 4;                   // number of levels, 1 .. limits::kMaxPatternLevels
+  double coarsest_period_px = 128;  // period of level 0, projector px; the finest must stay >= 4
 };
 
-inline int SawtoothFrameCount(const SawtoothConfig& c) { return 2 * c.levels; }
+inline int SawtoothFrameCount(const SawtoothConfig& c) {
+  return 2 * c.levels;
+}
 
 Status ValidateSawtooth(const SawtoothConfig& c);
 

@@ -1,13 +1,12 @@
 #include "algo/rectify.h"
 
-#include <cmath>
-
 #include <Eigen/Dense>
+#include <cmath>
 
 namespace seamhead {
 
-void ComputeRectifyMap(const CameraModel& camera, const Eigen::Matrix3d& R,
-                       const Eigen::Matrix3d& P, ImageView<float> map_x, ImageView<float> map_y) {
+void ComputeRectifyMap(const CameraModel& camera, const Eigen::Matrix3d& R, const Eigen::Matrix3d& P,
+                       ImageView<float> map_x, ImageView<float> map_y) {
   // Rectified pixel -> ray in the rectified frame -> raw camera frame -> distort.
   const Eigen::Matrix3d back = R.transpose() * P.inverse();
   for (int y = 0; y < map_x.height; ++y) {
@@ -26,8 +25,8 @@ void ComputeRectifyMap(const CameraModel& camera, const Eigen::Matrix3d& R,
   }
 }
 
-Status RemapTable::Build(ImageView<const float> map_x, ImageView<const float> map_y,
-                         int src_width, int src_height) {
+Status RemapTable::Build(ImageView<const float> map_x, ImageView<const float> map_y, int src_width,
+                         int src_height) {
   if (map_x.width != map_y.width || map_x.height != map_y.height || map_x.empty())
     return Status::Error(Code::kInvalidArgument, "rectification map x/y sizes differ or are empty");
   if (src_width <= 0 || src_height <= 0)
@@ -66,8 +65,8 @@ Status RemapTable::Build(ImageView<const float> map_x, ImageView<const float> ma
       const long y0 = iy >> kFractionBits;
       e.x0 = static_cast<std::int32_t>(std::max(-4L, std::min<long>(x0, src_width + 4)));
       e.y0 = static_cast<std::int32_t>(std::max(-4L, std::min<long>(y0, src_height + 4)));
-      e.frac = static_cast<std::uint16_t>(((iy & (kFractions - 1)) << kFractionBits) |
-                                          (ix & (kFractions - 1)));
+      e.frac =
+          static_cast<std::uint16_t>(((iy & (kFractions - 1)) << kFractionBits) | (ix & (kFractions - 1)));
       const bool all_in = x0 >= 0 && y0 >= 0 && x0 + 1 < src_width && y0 + 1 < src_height;
       const bool none_in = x0 + 1 < 0 || y0 + 1 < 0 || x0 >= src_width || y0 >= src_height;
       e.mode = all_in ? 0 : (none_in ? 2 : 1);
@@ -84,11 +83,11 @@ bool RemapTable::Covered(int x, int y) const {
 Status RemapTable::Apply(Gray8 src, MutableGray8 dst) const {
   if (!entries_) return Status::Error(Code::kFailedPrecondition, "remap table not built");
   if (src.width != src_width_ || src.height != src_height_)
-    return Status::Error(Code::kInvalidArgument, "remap: source is %dx%d, table expects %dx%d",
-                         src.width, src.height, src_width_, src_height_);
+    return Status::Error(Code::kInvalidArgument, "remap: source is %dx%d, table expects %dx%d", src.width,
+                         src.height, src_width_, src_height_);
   if (dst.width != width_ || dst.height != height_)
-    return Status::Error(Code::kInvalidArgument, "remap: destination is %dx%d, table gives %dx%d",
-                         dst.width, dst.height, width_, height_);
+    return Status::Error(Code::kInvalidArgument, "remap: destination is %dx%d, table gives %dx%d", dst.width,
+                         dst.height, width_, height_);
   constexpr int kHalf = 1 << (kWeightBits - 1);
   for (int y = 0; y < height_; ++y) {
     const Entry* e = &entries_[static_cast<std::size_t>(y) * width_];
@@ -108,8 +107,8 @@ Status RemapTable::Apply(Gray8 src, MutableGray8 dst) const {
           if (sx < 0 || sy < 0 || sx >= src_width_ || sy >= src_height_) return 0;
           return src.at(sx, sy);
         };
-        const int v = w[0] * tap(en.x0, en.y0) + w[1] * tap(en.x0 + 1, en.y0) +
-                      w[2] * tap(en.x0, en.y0 + 1) + w[3] * tap(en.x0 + 1, en.y0 + 1);
+        const int v = w[0] * tap(en.x0, en.y0) + w[1] * tap(en.x0 + 1, en.y0) + w[2] * tap(en.x0, en.y0 + 1) +
+                      w[3] * tap(en.x0 + 1, en.y0 + 1);
         out[x] = static_cast<std::uint8_t>((v + kHalf) >> kWeightBits);
       }
     }

@@ -3,10 +3,9 @@
 // Eggert, Lorusso & Fisher 1997 compare it with the other closed forms.
 #pragma once
 
-#include <span>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <span>
 
 #include "algo/core/status.h"
 

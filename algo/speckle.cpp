@@ -7,7 +7,8 @@
 namespace seamhead {
 
 Status SpeckleFilter::Configure(int width, int height) {
-  if (width <= 0 || height <= 0) return Status::Error(Code::kInvalidArgument, "speckle: size %dx%d", width, height);
+  if (width <= 0 || height <= 0)
+    return Status::Error(Code::kInvalidArgument, "speckle: size %dx%d", width, height);
   width_ = width;
   height_ = height;
   label_ = std::make_unique<std::int32_t[]>(static_cast<std::size_t>(width) * height);

@@ -28,7 +28,7 @@ constexpr std::int32_t kInfCost = INT32_MAX;
 using CorrelateFn = void (*)(const std::int16_t* a, const std::int16_t* const* r, int pairs, int n,
                              std::int32_t* c);
 
-void CorrelateScalar(const std::int16_t* a, const std::int16_t* const* r, int pairs, int n, std::int32_t* c) {
+[[maybe_unused]] void CorrelateScalar(const std::int16_t* a, const std::int16_t* const* r, int pairs, int n, std::int32_t* c) {
   for (int i = 0; i < n; ++i) c[i] = 0;
   for (int p = 0; p < pairs; ++p) {
     const std::int32_t a0 = a[2 * p], a1 = a[2 * p + 1];
@@ -52,7 +52,7 @@ void CorrelateSse2(const std::int16_t* a, const std::int16_t* const* r, int pair
 }
 
 __attribute__((target("avx2"))) void CorrelateAvx2(const std::int16_t* a, const std::int16_t* const* r,
-                                                     int pairs, int n, std::int32_t* c) {
+                                                   int pairs, int n, std::int32_t* c) {
   for (int i = 0; i < n; i += 16) {
     __m256i acc0 = _mm256_setzero_si256(), acc1 = _mm256_setzero_si256();
     for (int p = 0; p < pairs; ++p) {
@@ -60,9 +60,10 @@ __attribute__((target("avx2"))) void CorrelateAvx2(const std::int16_t* a, const 
       std::memcpy(&pair, a + 2 * p, sizeof pair);
       const __m256i av = _mm256_set1_epi32(pair);
       const std::int16_t* rp = r[p] + 2 * i;
-      acc0 = _mm256_add_epi32(acc0, _mm256_madd_epi16(av, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rp))));
-      acc1 = _mm256_add_epi32(acc1,
-                              _mm256_madd_epi16(av, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rp + 16))));
+      acc0 = _mm256_add_epi32(
+          acc0, _mm256_madd_epi16(av, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rp))));
+      acc1 = _mm256_add_epi32(
+          acc1, _mm256_madd_epi16(av, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rp + 16))));
     }
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(c + i), acc0);
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(c + i + 8), acc1);
@@ -82,8 +83,9 @@ CorrelateFn PickCorrelate() {
 
 const CorrelateFn kCorrelate = PickCorrelate();
 
-SH_CLONES void RowStats(const std::uint8_t* __restrict v, std::int32_t* __restrict sum, std::int32_t* __restrict sum2,
-                        std::int32_t* __restrict lo, std::int32_t* __restrict hi, int w) {
+SH_CLONES void RowStats(const std::uint8_t* __restrict v, std::int32_t* __restrict sum,
+                        std::int32_t* __restrict sum2, std::int32_t* __restrict lo,
+                        std::int32_t* __restrict hi, int w) {
   for (int x = 0; x < w; ++x) {
     const std::int32_t a = v[x];
     sum[x] += a;
@@ -94,9 +96,9 @@ SH_CLONES void RowStats(const std::uint8_t* __restrict v, std::int32_t* __restri
 }
 
 // q = round((v - mean) * scale) * on, written with a stride; energy += q^2.
-void NormalizeRow(const std::uint8_t* __restrict v, const float* __restrict mean, const float* __restrict scale,
-                  float on, std::int16_t* __restrict dst, std::ptrdiff_t step, std::int32_t* __restrict energy,
-                  int w) {
+void NormalizeRow(const std::uint8_t* __restrict v, const float* __restrict mean,
+                  const float* __restrict scale, float on, std::int16_t* __restrict dst, std::ptrdiff_t step,
+                  std::int32_t* __restrict energy, int w) {
   for (int x = 0; x < w; ++x) {
     float f = (static_cast<float>(v[x]) - mean[x]) * scale[x] * on;
     f = std::clamp(f, -32000.0f, 32000.0f);
@@ -115,8 +117,8 @@ SH_CLONES void Add(std::int32_t* __restrict acc, const std::int32_t* __restrict 
 }
 
 // cost[i] = e + er[i] - 2 acc[i]; returns the minimum.
-SH_CLONES std::int32_t Costs(std::int32_t e, const std::int32_t* __restrict er, const std::int32_t* __restrict acc,
-                             std::int32_t* __restrict cost, int n) {
+SH_CLONES std::int32_t Costs(std::int32_t e, const std::int32_t* __restrict er,
+                             const std::int32_t* __restrict acc, std::int32_t* __restrict cost, int n) {
   std::int32_t best = kInfCost;
   for (int i = 0; i < n; ++i) {
     const std::int32_t c = e + er[i] - 2 * acc[i];
@@ -127,8 +129,8 @@ SH_CLONES std::int32_t Costs(std::int32_t e, const std::int32_t* __restrict er, 
 }
 
 // Right-image winner take all, reversed index: rb[i] = min(rb[i], cost[i]).
-SH_CLONES void RightBest(const std::int32_t* __restrict cost, std::int32_t* __restrict rb, std::int32_t* __restrict rd,
-                         int first, int n) {
+SH_CLONES void RightBest(const std::int32_t* __restrict cost, std::int32_t* __restrict rb,
+                         std::int32_t* __restrict rd, int first, int n) {
   for (int i = 0; i < n; ++i) {
     const bool better = cost[i] < rb[i];
     rb[i] = better ? cost[i] : rb[i];
@@ -164,7 +166,8 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
     return Status::Error(Code::kOutOfRange, "matcher: image %dx%d outside 16..%dx%d", width, height,
                          limits::kMaxImageWidth, limits::kMaxImageHeight);
   if (max_frames < 2 || max_frames > limits::kMaxPatternFrames)
-    return Status::Error(Code::kOutOfRange, "matcher: %d frames, need 2..%d", max_frames, limits::kMaxPatternFrames);
+    return Status::Error(Code::kOutOfRange, "matcher: %d frames, need 2..%d", max_frames,
+                         limits::kMaxPatternFrames);
   if (c.window_radius < 0 || c.window_radius > limits::kMaxWindowRadius)
     return Status::Error(Code::kOutOfRange, "matcher.window_radius = %d, must be 0..%d", c.window_radius,
                          limits::kMaxWindowRadius);
@@ -174,9 +177,10 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
   if (c.min_disparity <= -width || c.min_disparity >= width)
     return Status::Error(Code::kOutOfRange, "matcher: min disparity %d outside +-width", c.min_disparity);
   if (c.normalize_radius > limits::kMaxWindowRadius)
-    return Status::Error(Code::kOutOfRange, "matcher.normalize_radius = %d, must be -1..%d", c.normalize_radius,
-                         limits::kMaxWindowRadius);
-  if (bands < 1 || bands > 64) return Status::Error(Code::kOutOfRange, "matcher: %d bands, must be 1..64", bands);
+    return Status::Error(Code::kOutOfRange, "matcher.normalize_radius = %d, must be -1..%d",
+                         c.normalize_radius, limits::kMaxWindowRadius);
+  if (bands < 1 || bands > 64)
+    return Status::Error(Code::kOutOfRange, "matcher: %d bands, must be 1..64", bands);
   config_ = c;
   width_ = width;
   height_ = height;
@@ -218,7 +222,9 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
   return Status::Ok();
 }
 
-void SssdMatcher::NormalizeTask(void* self, int camera) { static_cast<SssdMatcher*>(self)->Normalize(camera); }
+void SssdMatcher::NormalizeTask(void* self, int camera) {
+  static_cast<SssdMatcher*>(self)->Normalize(camera);
+}
 void SssdMatcher::BandTask(void* self, int band) {
   SssdMatcher* m = static_cast<SssdMatcher*>(self);
   m->MatchBand(m->bands_[band]);
@@ -250,8 +256,10 @@ void SssdMatcher::Normalize(int cam) {
     const float inv_n = 1.0f / n;
     for (int x = 0; x < w; ++x) {
       std::uint8_t flag = 0;
-      if (hi[x] >= config_.saturation_dn) flag = 2;
-      else if (hi[x] - lo[x] < config_.min_swing_dn) flag = 1;
+      if (hi[x] >= config_.saturation_dn)
+        flag = 2;
+      else if (hi[x] - lo[x] < config_.min_swing_dn)
+        flag = 1;
       flags[row + x] = flag;
       const float m = static_cast<float>(sum[x]) * inv_n;
       mean[row + x] = m;
@@ -443,14 +451,15 @@ void SssdMatcher::MatchBand(Band& band) {
   }
 }
 
-Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> right, ImageView<float> disparity,
-                          MatchStats* stats, Executor* executor) {
+Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> right,
+                          ImageView<float> disparity, MatchStats* stats, Executor* executor) {
   if (!nl_) return Status::Error(Code::kFailedPrecondition, "matcher not configured");
   if (left.size() != right.size())
     return Status::Error(Code::kInvalidArgument, "matcher: %zu left frames but %zu right", left.size(),
                          right.size());
   if (left.size() < 2 || static_cast<int>(left.size()) > max_frames_)
-    return Status::Error(Code::kOutOfRange, "matcher: %zu frames, configured for 2..%d", left.size(), max_frames_);
+    return Status::Error(Code::kOutOfRange, "matcher: %zu frames, configured for 2..%d", left.size(),
+                         max_frames_);
   for (std::size_t t = 0; t < left.size(); ++t) {
     if (left[t].width != width_ || left[t].height != height_ || right[t].width != width_ ||
         right[t].height != height_)

@@ -26,7 +26,9 @@
 namespace seamhead {
 
 inline constexpr float kInvalidDisparity = -1.0e9f;
-inline bool IsValidDisparity(float d) { return d > -1.0e8f; }
+inline bool IsValidDisparity(float d) {
+  return d > -1.0e8f;
+}
 
 struct SssdConfig {
   int window_radius = 2;      // window is (2r+1)^2 px, r in 0..limits::kMaxWindowRadius
@@ -67,8 +69,8 @@ class SssdMatcher {
   // left[t], right[t]: rectified frames of the same size as configured.
   // disparity: x_left - x_right in px (float), kInvalidDisparity where none.
   // Runs its tasks on `executor` (serial if null). No allocation.
-  Status Match(std::span<const Gray8> left, std::span<const Gray8> right,
-               ImageView<float> disparity, MatchStats* stats, Executor* executor = nullptr);
+  Status Match(std::span<const Gray8> left, std::span<const Gray8> right, ImageView<float> disparity,
+               MatchStats* stats, Executor* executor = nullptr);
 
   const SssdConfig& config() const { return config_; }
 

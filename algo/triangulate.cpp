@@ -18,8 +18,7 @@ Status DisparityToPoints(ImageView<const float> disparity, Gray8 gray, const Eig
       const Eigen::Vector4d h = M * Eigen::Vector4d(x, y, d[x], 1.0);
       if (h.w() == 0.0) continue;
       if (out->count >= out->capacity)
-        return Status::Error(Code::kResourceExhausted, "triangulate: more than %d points",
-                             out->capacity);
+        return Status::Error(Code::kResourceExhausted, "triangulate: more than %d points", out->capacity);
       const int i = out->count++;
       out->xyz[3 * i + 0] = static_cast<float>(h.x() / h.w());
       out->xyz[3 * i + 1] = static_cast<float>(h.y() / h.w());

@@ -3,9 +3,8 @@
 // rigid transform (e.g. robot_from_cam * R1^T). Units follow Q (mm).
 #pragma once
 
-#include <cstdint>
-
 #include <Eigen/Core>
+#include <cstdint>
 
 #include "algo/core/image.h"
 #include "algo/core/status.h"

@@ -4,15 +4,15 @@
 
 namespace seamhead::limits {
 
-inline constexpr int kMaxImageWidth = 2048;      // px
-inline constexpr int kMaxImageHeight = 2048;     // px
-inline constexpr int kMaxPatternFrames = 32;     // patterned frames per scan
+inline constexpr int kMaxImageWidth = 2048;                      // px
+inline constexpr int kMaxImageHeight = 2048;                     // px
+inline constexpr int kMaxPatternFrames = 32;                     // patterned frames per scan
 inline constexpr int kMaxFramesPerScan = kMaxPatternFrames + 4;  // + uniform, dark
-inline constexpr int kMaxDisparities = 512;      // width of the disparity search
-inline constexpr int kMaxWindowRadius = 5;       // matcher window: (2r+1)^2 px
-inline constexpr int kMaxPatternLevels = 10;     // saw-tooth levels
-inline constexpr int kMaxProjectorWidth = 4096;  // px
-inline constexpr int kMaxProjectorHeight = 4096; // px
-inline constexpr int kMaxSceneObjects = 64;      // simulated primitives
+inline constexpr int kMaxDisparities = 512;                      // width of the disparity search
+inline constexpr int kMaxWindowRadius = 5;                       // matcher window: (2r+1)^2 px
+inline constexpr int kMaxPatternLevels = 10;                     // saw-tooth levels
+inline constexpr int kMaxProjectorWidth = 4096;                  // px
+inline constexpr int kMaxProjectorHeight = 4096;                 // px
+inline constexpr int kMaxSceneObjects = 64;                      // simulated primitives
 
 }  // namespace seamhead::limits

@@ -1,18 +1,17 @@
 #include "firmware/calibrate.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
-
-#include <Eigen/Dense>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "firmware/config_files.h"
 #include "firmware/thread_pool.h"
@@ -35,14 +34,16 @@ bool FindCorners(const cv::Mat& img, const BoardSpec& b, std::vector<cv::Point2f
 
 bool FindBoardCorners(const cv::Mat& img, const BoardSpec& b, std::vector<cv::Point2f>* out) {
   const cv::Size size(b.cols, b.rows);
-  for (int flags : {int(cv::CALIB_CB_ACCURACY | cv::CALIB_CB_NORMALIZE_IMAGE), int(cv::CALIB_CB_NORMALIZE_IMAGE)}) {
+  for (int flags :
+       {int(cv::CALIB_CB_ACCURACY | cv::CALIB_CB_NORMALIZE_IMAGE), int(cv::CALIB_CB_NORMALIZE_IMAGE)}) {
     try {
       if (cv::findChessboardCornersSB(img, size, *out, flags)) return true;
     } catch (const cv::Exception&) {
     }
   }
   out->clear();
-  if (!cv::findChessboardCorners(img, size, *out, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE))
+  if (!cv::findChessboardCorners(img, size, *out,
+                                 cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE))
     return false;
   cv::cornerSubPix(img, *out, cv::Size(11, 11), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.01));
@@ -65,10 +66,11 @@ Result<BoardSpec> ParseBoard(const std::string& s, double square_mm) {
   std::istringstream in(s);
   if (!(in >> b.cols >> x >> b.rows) || (x != 'x' && x != 'X') || b.cols < 2 || b.rows < 2 || b.cols > 50 ||
       b.rows > 50)
-    return Status::Error(Code::kInvalidArgument, "--board '%s': expected <cols>x<rows> of inner corners, e.g. 9x6",
-                         s.c_str());
+    return Status::Error(Code::kInvalidArgument,
+                         "--board '%s': expected <cols>x<rows> of inner corners, e.g. 9x6", s.c_str());
   if (!(square_mm > 0) || square_mm > 1000)
-    return Status::Error(Code::kInvalidArgument, "--square %g: expected the square size in mm (0..1000)", square_mm);
+    return Status::Error(Code::kInvalidArgument, "--square %g: expected the square size in mm (0..1000)",
+                         square_mm);
   b.square_mm = square_mm;
   return b;
 }
@@ -89,8 +91,8 @@ Result<std::vector<ImagePair>> PairsFromDirectory(const std::string& dir) {
     if (it != right.end()) pairs.push_back({l, it->second});
   }
   if (pairs.empty())
-    return Status::Error(Code::kNotFound, "%s: no image pairs (expected leftNN.png/jpg with matching rightNN)",
-                         dir.c_str());
+    return Status::Error(Code::kNotFound,
+                         "%s: no image pairs (expected leftNN.png/jpg with matching rightNN)", dir.c_str());
   return pairs;
 }
 
@@ -105,7 +107,8 @@ Result<std::vector<ImagePair>> PairsFromList(const std::string& file) {
       if (!fsr.isOpened()) return Status::Error(Code::kNotFound, "%s: cannot open list", file.c_str());
       const cv::FileNode n = fsr.getFirstTopLevelNode();
       if (n.type() != cv::FileNode::SEQ)
-        return Status::Error(Code::kInvalidArgument, "%s: first node is not a list of image names", file.c_str());
+        return Status::Error(Code::kInvalidArgument, "%s: first node is not a list of image names",
+                             file.c_str());
       for (const auto& it : n) names.push_back(static_cast<std::string>(it));
     } catch (const cv::Exception& e) {
       return Status::Error(Code::kInvalidArgument, "%s: unreadable list", file.c_str());
@@ -121,7 +124,8 @@ Result<std::vector<ImagePair>> PairsFromList(const std::string& file) {
       std::istringstream ls(line);
       std::string l, r, extra;
       if (!(ls >> l >> r) || (ls >> extra))
-        return Status::Error(Code::kInvalidArgument, "%s:%d: expected '<left> <right>'", file.c_str(), lineno);
+        return Status::Error(Code::kInvalidArgument, "%s:%d: expected '<left> <right>'", file.c_str(),
+                             lineno);
       names.push_back(l);
       names.push_back(r);
     }
@@ -130,7 +134,8 @@ Result<std::vector<ImagePair>> PairsFromList(const std::string& file) {
     return Status::Error(Code::kInvalidArgument, "%s: odd number of images (%zu); need left/right pairs",
                          file.c_str(), names.size());
   std::vector<ImagePair> pairs;
-  for (std::size_t i = 0; i < names.size(); i += 2) pairs.push_back({resolve(names[i]), resolve(names[i + 1])});
+  for (std::size_t i = 0; i < names.size(); i += 2)
+    pairs.push_back({resolve(names[i]), resolve(names[i + 1])});
   if (pairs.empty()) return Status::Error(Code::kInvalidArgument, "%s: no image pairs listed", file.c_str());
   return pairs;
 }
@@ -142,7 +147,8 @@ Result<CalibrationResult> CalibrateStereo(const std::vector<ImagePair>& pairs, c
   std::vector<cv::Point3f> board_pts;
   for (int r = 0; r < board.rows; ++r)
     for (int c = 0; c < board.cols; ++c)
-      board_pts.emplace_back(static_cast<float>(c * board.square_mm), static_cast<float>(r * board.square_mm), 0.f);
+      board_pts.emplace_back(static_cast<float>(c * board.square_mm), static_cast<float>(r * board.square_mm),
+                             0.f);
   cv::Size size;
   double board_fraction = 0;
   cv::Mat cover(48, 64, CV_8UC1, cv::Scalar(0));
@@ -166,13 +172,17 @@ Result<CalibrationResult> CalibrateStereo(const std::vector<ImagePair>& pairs, c
     const BoardSpec* board;
     std::vector<std::vector<cv::Point2f>> corners;
     std::vector<char> found;
-  } job{&images, &board, std::vector<std::vector<cv::Point2f>>(images.size()), std::vector<char>(images.size(), 0)};
+  } job{&images, &board, std::vector<std::vector<cv::Point2f>>(images.size()),
+        std::vector<char>(images.size(), 0)};
   {
     ThreadPool pool;
-    pool.Run(static_cast<int>(images.size()), [](void* ctx, int i) {
-      Job* j = static_cast<Job*>(ctx);
-      j->found[i] = FindCorners((*j->images)[i], *j->board, &j->corners[i]);
-    }, &job);
+    pool.Run(
+        static_cast<int>(images.size()),
+        [](void* ctx, int i) {
+          Job* j = static_cast<Job*>(ctx);
+          j->found[i] = FindCorners((*j->images)[i], *j->board, &j->corners[i]);
+        },
+        &job);
   }
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     const ImagePair& p = pairs[k];
@@ -195,19 +205,22 @@ Result<CalibrationResult> CalibrateStereo(const std::vector<ImagePair>& pairs, c
     std::vector<cv::Point2f> hull;
     cv::convexHull(a, hull);
     std::vector<cv::Point> scaled;
-    for (const auto& q : hull) scaled.emplace_back(static_cast<int>(q.x * 64 / size.width), static_cast<int>(q.y * 48 / size.height));
+    for (const auto& q : hull)
+      scaled.emplace_back(static_cast<int>(q.x * 64 / size.width), static_cast<int>(q.y * 48 / size.height));
     cv::fillConvexPoly(cover, scaled, cv::Scalar(255));
   }
   if (res.used.empty())
-    return Status::Error(Code::kInvalidArgument,
-                         "board %dx%d not found in any of %zu pairs: does --board count inner corners (a board of "
-                         "10x7 squares has 9x6)?",
-                         board.cols, board.rows, pairs.size());
+    return Status::Error(
+        Code::kInvalidArgument,
+        "board %dx%d not found in any of %zu pairs: does --board count inner corners (a board of "
+        "10x7 squares has 9x6)?",
+        board.cols, board.rows, pairs.size());
   if (res.used.size() < 3) {
     std::string names;
     for (const auto& d : res.dropped) names += (names.empty() ? "" : "; ") + d;
-    return Status::Error(Code::kFailedPrecondition, "only %zu usable pairs of %zu, need at least 3 (dropped: %s)",
-                         res.used.size(), pairs.size(), names.c_str());
+    return Status::Error(Code::kFailedPrecondition,
+                         "only %zu usable pairs of %zu, need at least 3 (dropped: %s)", res.used.size(),
+                         pairs.size(), names.c_str());
   }
   res.mean_board_fraction = board_fraction / res.used.size();
   res.coverage = cv::countNonZero(cover) / static_cast<double>(cover.total());
@@ -279,11 +292,14 @@ Result<CalibrationResult> CalibrateStereo(const std::vector<ImagePair>& pairs, c
   };
   char buf[160];
   if (res.rms_px > 1.0 || res.epipolar_px > 1.0) {
-    std::snprintf(buf, sizeof buf, "reprojection %.2f px / epipolar %.2f px above 1 px: blurred images, a bent board or a wrong --square/--board",
+    std::snprintf(buf, sizeof buf,
+                  "reprojection %.2f px / epipolar %.2f px above 1 px: blurred images, a bent board or a "
+                  "wrong --square/--board",
                   res.rms_px, res.epipolar_px);
     mark("redo", buf);
   } else if (res.rms_px > 0.5 || res.epipolar_px > 0.5) {
-    std::snprintf(buf, sizeof buf, "reprojection %.2f px / epipolar %.2f px above 0.5 px", res.rms_px, res.epipolar_px);
+    std::snprintf(buf, sizeof buf, "reprojection %.2f px / epipolar %.2f px above 0.5 px", res.rms_px,
+                  res.epipolar_px);
     mark("marginal", buf);
   }
   if (res.used.size() < 5) {
@@ -294,12 +310,14 @@ Result<CalibrationResult> CalibrateStereo(const std::vector<ImagePair>& pairs, c
     mark("marginal", buf);
   }
   if (res.mean_board_fraction < 0.05) {
-    std::snprintf(buf, sizeof buf, "board covers %.1f %% of the image on average: bring it closer or use a larger board",
+    std::snprintf(buf, sizeof buf,
+                  "board covers %.1f %% of the image on average: bring it closer or use a larger board",
                   100 * res.mean_board_fraction);
     mark("marginal", buf);
   }
   if (res.coverage < 0.5) {
-    std::snprintf(buf, sizeof buf, "corners reach only %.0f %% of the image: also place the board near the edges and corners",
+    std::snprintf(buf, sizeof buf,
+                  "corners reach only %.0f %% of the image: also place the board near the edges and corners",
                   100 * res.coverage);
     mark("marginal", buf);
   }
@@ -310,19 +328,23 @@ Status SaveCalibrationResult(const std::string& path, const CalibrationResult& r
   SH_TRY(SaveCalibration(path, r.calib, nullptr));
   std::FILE* f = std::fopen(path.c_str(), "a");
   if (!f) return Status::Error(Code::kUnavailable, "%s: cannot append", path.c_str());
-  std::fprintf(f, "calibration_report:\n  rms_px: %.6f\n  epipolar_px: %.6f\n  left_rms_px: %.6f\n  right_rms_px: %.6f\n",
-               r.rms_px, r.epipolar_px, r.left_rms_px, r.right_rms_px);
-  std::fprintf(f, "  pairs_used: %zu\n  coverage: %.4f\n  mean_board_fraction: %.4f\n  verdict: %s\n", r.used.size(),
-               r.coverage, r.mean_board_fraction, r.verdict.c_str());
+  std::fprintf(
+      f,
+      "calibration_report:\n  rms_px: %.6f\n  epipolar_px: %.6f\n  left_rms_px: %.6f\n  right_rms_px: %.6f\n",
+      r.rms_px, r.epipolar_px, r.left_rms_px, r.right_rms_px);
+  std::fprintf(f, "  pairs_used: %zu\n  coverage: %.4f\n  mean_board_fraction: %.4f\n  verdict: %s\n",
+               r.used.size(), r.coverage, r.mean_board_fraction, r.verdict.c_str());
   std::fprintf(f, "  pair_rms_px: [");
-  for (std::size_t i = 0; i < r.pair_rms_px.size(); ++i) std::fprintf(f, "%s%.4f", i ? ", " : "", r.pair_rms_px[i]);
+  for (std::size_t i = 0; i < r.pair_rms_px.size(); ++i)
+    std::fprintf(f, "%s%.4f", i ? ", " : "", r.pair_rms_px[i]);
   std::fprintf(f, "]\n  pairs:\n");
   for (const auto& p : r.used) std::fprintf(f, "    - \"%s\"\n", fs::path(p.left).filename().c_str());
   if (!r.dropped.empty()) {
     std::fprintf(f, "  dropped:\n");
     for (const auto& d : r.dropped) std::fprintf(f, "    - \"%s\"\n", d.c_str());
   }
-  return std::fclose(f) == 0 ? Status::Ok() : Status::Error(Code::kDataLoss, "%s: write failed", path.c_str());
+  return std::fclose(f) == 0 ? Status::Ok()
+                             : Status::Error(Code::kDataLoss, "%s: write failed", path.c_str());
 }
 
 void PrintCalibrationReport(const CalibrationResult& r) {
@@ -332,14 +354,16 @@ void PrintCalibrationReport(const CalibrationResult& r) {
     std::fprintf(stderr, "[calibrate]   %-40s rms %.3f px\n", fs::path(r.used[i].left).filename().c_str(),
                  r.pair_rms_px[i]);
   const StereoCalibration& c = r.calib;
-  std::fprintf(stderr, "[calibrate] left  f %.2f %.2f c %.2f %.2f (rms %.3f px)\n", c.left.fx, c.left.fy, c.left.cx,
-               c.left.cy, r.left_rms_px);
-  std::fprintf(stderr, "[calibrate] right f %.2f %.2f c %.2f %.2f (rms %.3f px)\n", c.right.fx, c.right.fy, c.right.cx,
-               c.right.cy, r.right_rms_px);
-  std::fprintf(stderr, "[calibrate] baseline %.3f mm, T = [%.3f %.3f %.3f] mm\n", c.T.norm(), c.T.x(), c.T.y(), c.T.z());
-  std::fprintf(stderr, "[calibrate] RMS reprojection error %.4f px, average epipolar error %.4f px\n", r.rms_px,
-               r.epipolar_px);
-  std::fprintf(stderr, "[calibrate] board covers %.1f %% of the image on average; corners reach %.0f %% of it\n",
+  std::fprintf(stderr, "[calibrate] left  f %.2f %.2f c %.2f %.2f (rms %.3f px)\n", c.left.fx, c.left.fy,
+               c.left.cx, c.left.cy, r.left_rms_px);
+  std::fprintf(stderr, "[calibrate] right f %.2f %.2f c %.2f %.2f (rms %.3f px)\n", c.right.fx, c.right.fy,
+               c.right.cx, c.right.cy, r.right_rms_px);
+  std::fprintf(stderr, "[calibrate] baseline %.3f mm, T = [%.3f %.3f %.3f] mm\n", c.T.norm(), c.T.x(),
+               c.T.y(), c.T.z());
+  std::fprintf(stderr, "[calibrate] RMS reprojection error %.4f px, average epipolar error %.4f px\n",
+               r.rms_px, r.epipolar_px);
+  std::fprintf(stderr,
+               "[calibrate] board covers %.1f %% of the image on average; corners reach %.0f %% of it\n",
                100 * r.mean_board_fraction, 100 * r.coverage);
   std::fprintf(stderr, "[calibrate] verdict: %s\n", r.verdict.c_str());
   for (const auto& why : r.reasons) std::fprintf(stderr, "[calibrate]   - %s\n", why.c_str());

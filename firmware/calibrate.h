@@ -14,7 +14,6 @@ template <typename T>
 class Point_;
 }  // namespace cv
 
-
 namespace seamhead::fw {
 
 struct BoardSpec {
@@ -28,15 +27,15 @@ struct ImagePair {
 
 struct CalibrationResult {
   StereoCalibration calib;
-  double rms_px = 0;          // stereo reprojection RMS over all used corners
-  double epipolar_px = 0;     // mean epipolar error as OpenCV's stereo_calib sample defines it
+  double rms_px = 0;                         // stereo reprojection RMS over all used corners
+  double epipolar_px = 0;                    // mean epipolar error as OpenCV's stereo_calib sample defines it
   double left_rms_px = 0, right_rms_px = 0;  // single-camera calibrations
   std::vector<ImagePair> used;
-  std::vector<double> pair_rms_px;           // per used pair
-  std::vector<std::string> dropped;          // "file: reason"
-  double coverage = 0;        // fraction of the left image covered by corners of some view
-  double mean_board_fraction = 0;  // mean image area share of the board's corner hull
-  std::string verdict;        // good / marginal / redo
+  std::vector<double> pair_rms_px;   // per used pair
+  std::vector<std::string> dropped;  // "file: reason"
+  double coverage = 0;               // fraction of the left image covered by corners of some view
+  double mean_board_fraction = 0;    // mean image area share of the board's corner hull
+  std::string verdict;               // good / marginal / redo
   std::vector<std::string> reasons;
 };
 

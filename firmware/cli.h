@@ -16,7 +16,8 @@ inline constexpr const char* kUsage =
     "  seamhead scan --sim <scene.yaml> --out <dir> [--rig <rig.yaml>] [--config <scan.yaml>]\n"
     "                [--calib <calib.yaml>] [--save-capture <dir>]\n"
     "  seamhead replay <capture-dir> --out <dir> [--config <scan.yaml>]\n"
-    "  seamhead calibrate (--pairs <dir> | --list <file>) --board <cols>x<rows> --square <mm> --out <calib.yaml>\n"
+    "  seamhead calibrate (--pairs <dir> | --list <file>) --board <cols>x<rows> --square <mm> --out "
+    "<calib.yaml>\n"
     "                     [--truth <calib.yaml>]   (compare with a known calibration)\n"
     "  seamhead sim-calib --out <dir> [--rig <rig.yaml>] [--poses 20] [--board 9x6 --square 30]\n"
     "  seamhead register --points <file.csv> --calib <calib.yaml> --out <calib.yaml>\n"
@@ -28,7 +29,8 @@ inline constexpr const char* kUsage =
 
 struct Options {
   std::string command, scene, out, rig = SEAMHEAD_CONFIG_DIR "/rig.yaml",
-                                   config = SEAMHEAD_CONFIG_DIR "/scan.yaml", calib, save_capture, capture, pairs, list, board, square, truth, poses, points, flange;
+                                   config = SEAMHEAD_CONFIG_DIR "/scan.yaml", calib, save_capture, capture,
+                                   pairs, list, board, square, truth, poses, points, flange;
 };
 
 // Prints "seamhead: <why>" and the usage; returns exit code 2.

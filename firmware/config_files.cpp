@@ -20,7 +20,11 @@ Result<CameraModel> ReadCamera(const YamlNode& n, int width, int height) {
   if (c.fx <= 0 || c.fy <= 0) return n.Error("fx", "must be positive");
   if (n.Has("dist")) {
     SH_ASSIGN_OR_RETURN(std::vector<double> d, n.Numbers("dist", 5));
-    c.k1 = d[0]; c.k2 = d[1]; c.p1 = d[2]; c.p2 = d[3]; c.k3 = d[4];
+    c.k1 = d[0];
+    c.k2 = d[1];
+    c.p1 = d[2];
+    c.p2 = d[3];
+    c.k3 = d[4];
   }
   return c;
 }
@@ -39,7 +43,8 @@ Result<sim::Material> ReadMaterial(const YamlNode& obj) {
   SH_ASSIGN_OR_RETURN(m.checker_cols, n.Integer("checker_cols", 0));
   SH_ASSIGN_OR_RETURN(m.checker_rows, n.Integer("checker_rows", 0));
   SH_ASSIGN_OR_RETURN(m.dark_albedo, n.Number("dark_albedo", m.dark_albedo));
-  if (m.checker_mm < 0 || m.checker_cols < 0 || m.checker_rows < 0) return n.Error("checker_mm", "and checker_cols/rows must not be negative");
+  if (m.checker_mm < 0 || m.checker_cols < 0 || m.checker_rows < 0)
+    return n.Error("checker_mm", "and checker_cols/rows must not be negative");
   return m;
 }
 
@@ -97,9 +102,11 @@ Result<sim::RigConfig> LoadRig(const std::string& path) {
   if (cams.Has("right_extra_rotation_deg")) {  // assembly tolerance of the right camera
     SH_ASSIGN_OR_RETURN(std::vector<double> e, cams.Numbers("right_extra_rotation_deg", 3));
     const double k = M_PI / 180.0;
-    rig.head_from_right.linear() = rig.head_from_right.linear() *
-        (Eigen::AngleAxisd(e[2] * k, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(e[1] * k, Eigen::Vector3d::UnitY()) *
-         Eigen::AngleAxisd(e[0] * k, Eigen::Vector3d::UnitX())).toRotationMatrix();
+    rig.head_from_right.linear() =
+        rig.head_from_right.linear() * (Eigen::AngleAxisd(e[2] * k, Eigen::Vector3d::UnitZ()) *
+                                        Eigen::AngleAxisd(e[1] * k, Eigen::Vector3d::UnitY()) *
+                                        Eigen::AngleAxisd(e[0] * k, Eigen::Vector3d::UnitX()))
+                                           .toRotationMatrix();
   }
 
   SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("projector"));
@@ -155,7 +162,8 @@ Result<sim::Scene> LoadScene(const std::string& path) {
     SH_ASSIGN_OR_RETURN(std::string type, o.String("type"));
     SH_ASSIGN_OR_RETURN(prim.pose, o.Pose());
     SH_ASSIGN_OR_RETURN(prim.material, ReadMaterial(o));
-    if (prim.material.checker_mm > 0 && type != "plane") return o.Error("material", "has a checker, which only planes can carry");
+    if (prim.material.checker_mm > 0 && type != "plane")
+      return o.Error("material", "has a checker, which only planes can carry");
     if (type == "plane") {
       prim.type = sim::Primitive::Type::kPlane;
       if (o.Has("size_mm")) {
@@ -188,7 +196,8 @@ Result<ScanConfig> LoadScanConfig(const std::string& path) {
   if (root.Has("patterns")) {
     SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("patterns"));
     SH_ASSIGN_OR_RETURN(c.patterns.levels, p.Integer("levels", c.patterns.levels));
-    SH_ASSIGN_OR_RETURN(c.patterns.coarsest_period_px, p.Number("coarsest_period_px", c.patterns.coarsest_period_px));
+    SH_ASSIGN_OR_RETURN(c.patterns.coarsest_period_px,
+                        p.Number("coarsest_period_px", c.patterns.coarsest_period_px));
     if (Status s = ValidateSawtooth(c.patterns); !s.ok()) return s.WithContext("%s: ", path.c_str());
   }
   if (root.Has("capture")) {
@@ -207,17 +216,21 @@ Result<ScanConfig> LoadScanConfig(const std::string& path) {
     SH_ASSIGN_OR_RETURN(m.lr_tolerance_px, p.Integer("lr_tolerance_px", m.lr_tolerance_px));
     SH_ASSIGN_OR_RETURN(m.min_correlation, p.Number("min_correlation", m.min_correlation));
     SH_ASSIGN_OR_RETURN(m.uniqueness_percent, p.Number("uniqueness_percent", m.uniqueness_percent));
-    if (m.min_correlation < -1 || m.min_correlation > 1) return p.Error("min_correlation", "must be within -1..1");
-    if (m.uniqueness_percent < 0 || m.uniqueness_percent > 100) return p.Error("uniqueness_percent", "must be within 0..100");
+    if (m.min_correlation < -1 || m.min_correlation > 1)
+      return p.Error("min_correlation", "must be within -1..1");
+    if (m.uniqueness_percent < 0 || m.uniqueness_percent > 100)
+      return p.Error("uniqueness_percent", "must be within 0..100");
     if (m.window_radius < 0 || m.window_radius > limits::kMaxWindowRadius)
       return p.Error("window_radius", "must be within 0..5");
-    if (m.saturation_dn < 1 || m.saturation_dn > 256) return p.Error("saturation_dn", "must be within 1..256");
+    if (m.saturation_dn < 1 || m.saturation_dn > 256)
+      return p.Error("saturation_dn", "must be within 1..256");
   }
   if (root.Has("working_range_mm")) {
     SH_ASSIGN_OR_RETURN(std::vector<double> r, root.Numbers("working_range_mm", 2));
     c.near_mm = r[0];
     c.far_mm = r[1];
-    if (!(r[0] > 0 && r[1] > r[0])) return root.Error("working_range_mm", "must be [near, far] with 0 < near < far");
+    if (!(r[0] > 0 && r[1] > r[0]))
+      return root.Error("working_range_mm", "must be [near, far] with 0 < near < far");
   }
   if (root.Has("filter")) {
     SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("filter"));
@@ -265,7 +278,10 @@ Result<StereoCalibration> LoadCalibration(const std::string& path) {
     CameraModel& m = *cams[i];
     m.width = c.width;
     m.height = c.height;
-    m.fx = M(0, 0); m.fy = M(1, 1); m.cx = M(0, 2); m.cy = M(1, 2);
+    m.fx = M(0, 0);
+    m.fy = M(1, 1);
+    m.cx = M(0, 2);
+    m.cy = M(1, 2);
     // D may be 1x4, 1x5, 5x1 ...: accept 5 coefficients in any vector shape.
     SH_ASSIGN_OR_RETURN(YamlNode dn, root.Child(dk[i]));
     SH_ASSIGN_OR_RETURN(int rows, dn.Integer("rows"));
@@ -277,7 +293,11 @@ Result<StereoCalibration> LoadCalibration(const std::string& path) {
       for (int k = 5; k < rows * cols; ++k)
         if (d[k] != 0) return root.Error(dk[i], "uses rational/prism terms, which are not supported");
     }
-    m.k1 = d[0]; m.k2 = d[1]; m.p1 = d[2]; m.p2 = d[3]; m.k3 = rows * cols >= 5 ? d[4] : 0;
+    m.k1 = d[0];
+    m.k2 = d[1];
+    m.p1 = d[2];
+    m.p2 = d[3];
+    m.k3 = rows * cols >= 5 ? d[4] : 0;
   }
   SH_ASSIGN_OR_RETURN(Eigen::MatrixXd R, root.Matrix("R", 3, 3));
   if (!IsRotation(R)) return root.Error("R", "is not a rotation matrix");
@@ -327,14 +347,16 @@ Result<CaptureManifest> LoadCaptureManifest(const std::string& path) {
   CaptureManifest m;
   SH_ASSIGN_OR_RETURN(YamlNode frames, root.Child("frames"));
   if (!frames.IsSequence() || frames.size() == 0) return frames.Error(nullptr, "must be a non-empty list");
-  if (frames.size() > limits::kMaxFramesPerScan) return frames.Error(nullptr, "has more frames than a scan holds (36)");
+  if (frames.size() > limits::kMaxFramesPerScan)
+    return frames.Error(nullptr, "has more frames than a scan holds (36)");
   for (int i = 0; i < frames.size(); ++i) {
     const YamlNode fr = frames.At(i);
     CaptureFrame cf;
     const bool has_l = fr.Has("left"), has_r = fr.Has("right");
     if (has_l != has_r)
-      return fr.Error(nullptr, has_l ? "has a left image but no right one: left and right frame counts differ"
-                                     : "has a right image but no left one: left and right frame counts differ");
+      return fr.Error(nullptr, has_l
+                                   ? "has a left image but no right one: left and right frame counts differ"
+                                   : "has a right image but no left one: left and right frame counts differ");
     SH_ASSIGN_OR_RETURN(cf.left, fr.String("left"));
     SH_ASSIGN_OR_RETURN(cf.right, fr.String("right"));
     SH_ASSIGN_OR_RETURN(cf.role, ParseRole(fr));
@@ -342,7 +364,8 @@ Result<CaptureManifest> LoadCaptureManifest(const std::string& path) {
   }
   if (root.Has("working_range_mm")) {
     SH_ASSIGN_OR_RETURN(std::vector<double> r, root.Numbers("working_range_mm", 2));
-    if (!(r[0] > 0 && r[1] > r[0])) return root.Error("working_range_mm", "must be [near, far] with 0 < near < far");
+    if (!(r[0] > 0 && r[1] > r[0]))
+      return root.Error("working_range_mm", "must be [near, far] with 0 < near < far");
     m.has_working_range = true;
     m.near_mm = r[0];
     m.far_mm = r[1];

@@ -23,8 +23,7 @@ StereoCalibration TrueCalibration(const sim::RigConfig& rig);
 Result<StereoCalibration> LoadCalibration(const std::string& path);
 // Writes calib.yaml readable by cv::FileStorage and by LoadCalibration;
 // adds R1 R2 P1 P2 Q when `rect` is given.
-Status SaveCalibration(const std::string& path, const StereoCalibration& calib,
-                       const Rectification* rect);
+Status SaveCalibration(const std::string& path, const StereoCalibration& calib, const Rectification* rect);
 
 struct CaptureFrame {
   std::string left, right;  // PNG file names relative to the capture directory

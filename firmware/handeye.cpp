@@ -1,11 +1,10 @@
 #include "firmware/handeye.h"
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-
-#include <Eigen/Dense>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -37,7 +36,8 @@ Result<Eigen::Matrix3d> RotationFrom(const YamlNode& st) {
     SH_ASSIGN_OR_RETURN(std::vector<double> q, st.Numbers("flange_quaternion_wxyz", 4));
     const Eigen::Quaterniond quat(q[0], q[1], q[2], q[3]);
     if (std::abs(quat.norm() - 1.0) > 1e-3)
-      return st.Error("flange_quaternion_wxyz", "is not a unit quaternion (norm differs from 1 by more than 1e-3)");
+      return st.Error("flange_quaternion_wxyz",
+                      "is not a unit quaternion (norm differs from 1 by more than 1e-3)");
     return quat.normalized().toRotationMatrix();
   }
   if (st.Has("flange_rpy_deg")) {
@@ -45,7 +45,8 @@ Result<Eigen::Matrix3d> RotationFrom(const YamlNode& st) {
     const double k = M_PI / 180;
     return Eigen::Matrix3d((Eigen::AngleAxisd(r[2] * k, Eigen::Vector3d::UnitZ()) *
                             Eigen::AngleAxisd(r[1] * k, Eigen::Vector3d::UnitY()) *
-                            Eigen::AngleAxisd(r[0] * k, Eigen::Vector3d::UnitX())).toRotationMatrix());
+                            Eigen::AngleAxisd(r[0] * k, Eigen::Vector3d::UnitX()))
+                               .toRotationMatrix());
   }
   SH_ASSIGN_OR_RETURN(std::vector<double> m, st.Numbers("flange_rotation", 9));
   Eigen::Matrix3d R;
@@ -59,21 +60,25 @@ Result<Eigen::Matrix3d> RotationFrom(const YamlNode& st) {
 
 Result<Eigen::Isometry3d> ParseFlangePose(const std::string& text) {
   double v[7];
-  if (std::sscanf(text.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5], &v[6]) != 7)
-    return Status::Error(Code::kInvalidArgument, "--flange '%s': expected x,y,z,qw,qx,qy,qz (mm, unit quaternion)",
-                         text.c_str());
+  if (std::sscanf(text.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5],
+                  &v[6]) != 7)
+    return Status::Error(Code::kInvalidArgument,
+                         "--flange '%s': expected x,y,z,qw,qx,qy,qz (mm, unit quaternion)", text.c_str());
   const Eigen::Quaterniond q(v[3], v[4], v[5], v[6]);
   if (std::abs(q.norm() - 1) > 1e-3)
-    return Status::Error(Code::kInvalidArgument, "--flange '%s': quaternion norm %.6f is not 1", text.c_str(), q.norm());
+    return Status::Error(Code::kInvalidArgument, "--flange '%s': quaternion norm %.6f is not 1", text.c_str(),
+                         q.norm());
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = q.normalized().toRotationMatrix();
   T.translation() = Eigen::Vector3d(v[0], v[1], v[2]);
   return T;
 }
 
-Status ApplyFlangePose(const Eigen::Isometry3d& base_from_flange, StereoCalibration* calib, sim::RigConfig* rig) {
+Status ApplyFlangePose(const Eigen::Isometry3d& base_from_flange, StereoCalibration* calib,
+                       sim::RigConfig* rig) {
   if (!calib->has_flange_from_cam)
-    return Status::Error(Code::kFailedPrecondition, "calibration has no T_flange_cam: run seamhead handeye first");
+    return Status::Error(Code::kFailedPrecondition,
+                         "calibration has no T_flange_cam: run seamhead handeye first");
   calib->robot_from_cam = base_from_flange.matrix() * calib->flange_from_cam;
   if (rig) rig->robot_from_head = base_from_flange * rig->flange_from_head;
   return Status::Ok();
@@ -111,19 +116,23 @@ Result<HandEyeInput> LoadStations(const std::string& path) {
 Status SaveStations(const std::string& path, const HandEyeInput& in) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return Status::Error(Code::kUnavailable, "%s: cannot write", path.c_str());
-  std::fprintf(f, "# Hand-eye stations: robot flange pose (robot base <- flange, mm) and the stereo pair of the\n"
-                  "# fixed board seen there. Format: docs/calibration.md\n");
+  std::fprintf(
+      f,
+      "# Hand-eye stations: robot flange pose (robot base <- flange, mm) and the stereo pair of the\n"
+      "# fixed board seen there. Format: docs/calibration.md\n");
   std::fprintf(f, "board: {cols: %d, rows: %d, square_mm: %.6g}\nstations:\n", in.board.cols, in.board.rows,
                in.board.square_mm);
   for (const Station& s : in.stations) {
     const Eigen::Quaterniond q(s.base_from_flange.linear());
     const Eigen::Vector3d t = s.base_from_flange.translation();
-    std::fprintf(f, "  - left: %s\n    right: %s\n    flange_position_mm: [%.5f, %.5f, %.5f]\n"
-                    "    flange_quaternion_wxyz: [%.10f, %.10f, %.10f, %.10f]\n",
-                 fs::path(s.left).filename().c_str(), fs::path(s.right).filename().c_str(), t.x(), t.y(), t.z(), q.w(),
-                 q.x(), q.y(), q.z());
+    std::fprintf(f,
+                 "  - left: %s\n    right: %s\n    flange_position_mm: [%.5f, %.5f, %.5f]\n"
+                 "    flange_quaternion_wxyz: [%.10f, %.10f, %.10f, %.10f]\n",
+                 fs::path(s.left).filename().c_str(), fs::path(s.right).filename().c_str(), t.x(), t.y(),
+                 t.z(), q.w(), q.x(), q.y(), q.z());
   }
-  return std::fclose(f) == 0 ? Status::Ok() : Status::Error(Code::kDataLoss, "%s: write failed", path.c_str());
+  return std::fclose(f) == 0 ? Status::Ok()
+                             : Status::Error(Code::kDataLoss, "%s: write failed", path.c_str());
 }
 
 Result<HandEyeResult> SolveHandEye(const HandEyeInput& in, const StereoCalibration& calib) {
@@ -142,8 +151,8 @@ Result<HandEyeResult> SolveHandEye(const HandEyeInput& in, const StereoCalibrati
       }
       if (img[k].empty()) return Status::Error(Code::kDataLoss, "%s: cannot read image", f.c_str());
       if (img[k].cols != calib.width || img[k].rows != calib.height)
-        return Status::Error(Code::kInvalidArgument, "%s: image is %dx%d, calibration says %dx%d", f.c_str(), img[k].cols,
-                             img[k].rows, calib.width, calib.height);
+        return Status::Error(Code::kInvalidArgument, "%s: image is %dx%d, calibration says %dx%d", f.c_str(),
+                             img[k].cols, img[k].rows, calib.width, calib.height);
     }
     Result<std::vector<Eigen::Vector3d>> pts = MeasureBoardCorners(
         calib, rect, {img[0].data, img[0].cols, img[0].rows, static_cast<int>(img[0].step)},
@@ -172,11 +181,14 @@ Result<HandEyeResult> SolveHandEye(const HandEyeInput& in, const StereoCalibrati
   }
   res.stations_used = static_cast<int>(flange.size());
   if (res.stations_used < 3)
-    return Status::Error(Code::kFailedPrecondition, "hand-eye: only %d usable stations of %zu, need at least 3",
-                         res.stations_used, in.stations.size());
+    return Status::Error(Code::kFailedPrecondition,
+                         "hand-eye: only %d usable stations of %zu, need at least 3", res.stations_used,
+                         in.stations.size());
   const std::pair<const char*, cv::HandEyeCalibrationMethod> methods[] = {
-      {"tsai", cv::CALIB_HAND_EYE_TSAI},       {"park", cv::CALIB_HAND_EYE_PARK},
-      {"horaud", cv::CALIB_HAND_EYE_HORAUD},   {"andreff", cv::CALIB_HAND_EYE_ANDREFF},
+      {"tsai", cv::CALIB_HAND_EYE_TSAI},
+      {"park", cv::CALIB_HAND_EYE_PARK},
+      {"horaud", cv::CALIB_HAND_EYE_HORAUD},
+      {"andreff", cv::CALIB_HAND_EYE_ANDREFF},
       {"daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
   double best = 1e300;
   for (const auto& [name, method] : methods) {
@@ -198,10 +210,12 @@ Result<HandEyeResult> SolveHandEye(const HandEyeInput& in, const StereoCalibrati
     // on the same base-frame points.
     std::vector<Eigen::Vector3d> mean(model.size(), Eigen::Vector3d::Zero());
     for (std::size_t i = 0; i < flange.size(); ++i)
-      for (std::size_t k = 0; k < model.size(); ++k) mean[k] += flange[i] * X * cam_board[i] * model[k] / flange.size();
+      for (std::size_t k = 0; k < model.size(); ++k)
+        mean[k] += flange[i] * X * cam_board[i] * model[k] / flange.size();
     double s2 = 0;
     for (std::size_t i = 0; i < flange.size(); ++i)
-      for (std::size_t k = 0; k < model.size(); ++k) s2 += (flange[i] * X * cam_board[i] * model[k] - mean[k]).squaredNorm();
+      for (std::size_t k = 0; k < model.size(); ++k)
+        s2 += (flange[i] * X * cam_board[i] * model[k] - mean[k]).squaredNorm();
     const double rms = std::sqrt(s2 / (flange.size() * model.size()));
     res.residual_mm.emplace_back(name, rms);
     if (rms < best) {
@@ -223,8 +237,10 @@ Result<HandEyeSimResult> RunHandEyeSimulation(const sim::RigConfig& rig_in, cons
   const BoardSpec& b = o.board;
   // The fixed board lies on the table, centred 700 mm in front of the robot.
   Eigen::Isometry3d base_board = Eigen::Isometry3d::Identity();
-  base_board.translation() = Eigen::Vector3d(700 - 0.5 * (b.cols - 1) * b.square_mm, 150 - 0.5 * (b.rows - 1) * b.square_mm, 0);
-  const Eigen::Vector3d centre = base_board * Eigen::Vector3d(0.5 * (b.cols - 1) * b.square_mm, 0.5 * (b.rows - 1) * b.square_mm, 0);
+  base_board.translation() =
+      Eigen::Vector3d(700 - 0.5 * (b.cols - 1) * b.square_mm, 150 - 0.5 * (b.rows - 1) * b.square_mm, 0);
+  const Eigen::Vector3d centre =
+      base_board * Eigen::Vector3d(0.5 * (b.cols - 1) * b.square_mm, 0.5 * (b.rows - 1) * b.square_mm, 0);
   unsigned st = o.seed;
   auto uni = [&]() {
     st = st * 1664525u + 1013904223u;
@@ -238,7 +254,8 @@ Result<HandEyeSimResult> RunHandEyeSimulation(const sim::RigConfig& rig_in, cons
   auto head_pose = [&](double tilt_deg, double dist) {
     const double k = M_PI / 180;
     const double az = M_PI * uni(), tilt = tilt_deg * k * (0.4 + 0.6 * std::abs(uni()));
-    const Eigen::Vector3d view = -Eigen::Vector3d(std::sin(tilt) * std::cos(az), std::sin(tilt) * std::sin(az), std::cos(tilt));
+    const Eigen::Vector3d view =
+        -Eigen::Vector3d(std::sin(tilt) * std::cos(az), std::sin(tilt) * std::sin(az), std::cos(tilt));
     const Eigen::Vector3d pos = centre - dist * view;
     Eigen::Vector3d x = view.cross(Eigen::Vector3d::UnitY());
     if (x.norm() < 1e-6) x = Eigen::Vector3d::UnitX();
@@ -256,8 +273,10 @@ Result<HandEyeSimResult> RunHandEyeSimulation(const sim::RigConfig& rig_in, cons
   auto noisy = [&](const Eigen::Isometry3d& T) {
     Eigen::Isometry3d n = T;
     const Eigen::Vector3d axis = Eigen::Vector3d(gauss(), gauss(), gauss());
-    n.linear() = T.linear() * Eigen::AngleAxisd(o.rotation_noise_deg * M_PI / 180 * axis.norm() / std::sqrt(3.0),
-                                                axis.normalized()).toRotationMatrix();
+    n.linear() =
+        T.linear() *
+        Eigen::AngleAxisd(o.rotation_noise_deg * M_PI / 180 * axis.norm() / std::sqrt(3.0), axis.normalized())
+            .toRotationMatrix();
     n.translation() += o.position_noise_mm * Eigen::Vector3d(gauss(), gauss(), gauss());
     return n;
   };
@@ -274,7 +293,8 @@ Result<HandEyeSimResult> RunHandEyeSimulation(const sim::RigConfig& rig_in, cons
     std::snprintf(rn, sizeof rn, "station%02d_right.png", i + 1);
     cv::imwrite(dir + "/" + ln, cv::Mat(l.height(), l.width(), CV_8UC1, l.data()));
     cv::imwrite(dir + "/" + rn, cv::Mat(r.height(), r.width(), CV_8UC1, r.data()));
-    input.stations.push_back({dir + "/" + ln, dir + "/" + rn, noisy(base_head * rig.flange_from_head.inverse())});
+    input.stations.push_back(
+        {dir + "/" + ln, dir + "/" + rn, noisy(base_head * rig.flange_from_head.inverse())});
   }
   SH_TRY(SaveStations(dir + "/stations.yaml", input));
   SH_ASSIGN_OR_RETURN(const HandEyeInput loaded, LoadStations(dir + "/stations.yaml"));
@@ -283,7 +303,9 @@ Result<HandEyeSimResult> RunHandEyeSimulation(const sim::RigConfig& rig_in, cons
   const Eigen::Isometry3d truth = rig.flange_from_head * rig.head_from_left;
   res.translation_error_mm = (res.solve.flange_from_cam.translation() - truth.translation()).norm();
   res.rotation_error_deg =
-      Eigen::AngleAxisd(Eigen::Matrix3d(res.solve.flange_from_cam.linear() * truth.linear().transpose())).angle() * 180 / M_PI;
+      Eigen::AngleAxisd(Eigen::Matrix3d(res.solve.flange_from_cam.linear() * truth.linear().transpose()))
+          .angle() *
+      180 / M_PI;
   // Targets: the board's corners measured from new robot poses, reported in
   // the base frame through the (noisy) flange pose and T_flange_cam.
   SH_ASSIGN_OR_RETURN(const Rectification rect, ComputeRectification(calib, 0.0));
@@ -293,8 +315,10 @@ Result<HandEyeSimResult> RunHandEyeSimulation(const sim::RigConfig& rig_in, cons
     const Eigen::Isometry3d base_head = head_pose(25, 570 + 60 * uni());
     rig.robot_from_head = base_head;
     SH_TRY(RenderBoard(head, rig, base_board, b, &l, &r));
-    SH_ASSIGN_OR_RETURN(std::vector<Eigen::Vector3d> cam, MeasureBoardCorners(calib, rect, l.view(), r.view(), b));
-    const Eigen::Isometry3d base_cam = noisy(base_head * rig.flange_from_head.inverse()) * res.solve.flange_from_cam;
+    SH_ASSIGN_OR_RETURN(std::vector<Eigen::Vector3d> cam,
+                        MeasureBoardCorners(calib, rect, l.view(), r.view(), b));
+    const Eigen::Isometry3d base_cam =
+        noisy(base_head * rig.flange_from_head.inverse()) * res.solve.flange_from_cam;
     std::vector<Eigen::Vector3d> truth_left;
     const Eigen::Isometry3d left_from_base = (base_head * rig.head_from_left).inverse();
     for (const Eigen::Vector3d& q : model) truth_left.push_back(left_from_base * base_board * q);

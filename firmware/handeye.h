@@ -4,10 +4,9 @@
 // residual is kept). Pose file format: docs/calibration.md.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "algo/calibration.h"
 #include "firmware/calibrate.h"
@@ -17,7 +16,7 @@
 namespace seamhead::fw {
 
 struct Station {
-  std::string left, right;                                         // images of the fixed board
+  std::string left, right;                                             // images of the fixed board
   Eigen::Isometry3d base_from_flange = Eigen::Isometry3d::Identity();  // robot base <- flange, mm
 };
 
@@ -36,13 +35,15 @@ Result<Eigen::Isometry3d> ParseFlangePose(const std::string& text);
 // A head on the robot at flange pose base_from_flange: T_robot_cam =
 // base_from_flange * T_flange_cam (kFailedPrecondition without T_flange_cam).
 // When `rig` is given, the simulated head is moved there too.
-Status ApplyFlangePose(const Eigen::Isometry3d& base_from_flange, StereoCalibration* calib, sim::RigConfig* rig);
+Status ApplyFlangePose(const Eigen::Isometry3d& base_from_flange, StereoCalibration* calib,
+                       sim::RigConfig* rig);
 
 struct HandEyeResult {
   Eigen::Isometry3d flange_from_cam = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d base_from_board = Eigen::Isometry3d::Identity();  // the fixed board, as a by-product
-  std::string method;                                  // the method kept
-  std::vector<std::pair<std::string, double>> residual_mm;  // per method: RMS spread of the board corners in the base frame
+  std::string method;                                                 // the method kept
+  std::vector<std::pair<std::string, double>>
+      residual_mm;  // per method: RMS spread of the board corners in the base frame
   int stations_used = 0;
   std::vector<std::string> dropped;
 };

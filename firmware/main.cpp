@@ -37,22 +37,38 @@ int main(int argc, char** argv) {
       return true;
     };
     bool ok = true;
-    if (a == "--sim") ok = value(&o.scene);
-    else if (a == "--out") ok = value(&o.out);
-    else if (a == "--rig") ok = value(&o.rig);
-    else if (a == "--config") ok = value(&o.config);
-    else if (a == "--calib") ok = value(&o.calib);
-    else if (a == "--save-capture") ok = value(&o.save_capture);
-    else if (a == "--pairs") ok = value(&o.pairs);
-    else if (a == "--list") ok = value(&o.list);
-    else if (a == "--board") ok = value(&o.board);
-    else if (a == "--square") ok = value(&o.square);
-    else if (a == "--truth") ok = value(&o.truth);
-    else if (a == "--poses") ok = value(&o.poses);
-    else if (a == "--points") ok = value(&o.points);
-    else if (a == "--flange") ok = value(&o.flange);
-    else if (!a.empty() && a[0] != '-' && o.capture.empty()) o.capture = a;
-    else return Usage(("unknown argument '" + a + "'").c_str());
+    if (a == "--sim")
+      ok = value(&o.scene);
+    else if (a == "--out")
+      ok = value(&o.out);
+    else if (a == "--rig")
+      ok = value(&o.rig);
+    else if (a == "--config")
+      ok = value(&o.config);
+    else if (a == "--calib")
+      ok = value(&o.calib);
+    else if (a == "--save-capture")
+      ok = value(&o.save_capture);
+    else if (a == "--pairs")
+      ok = value(&o.pairs);
+    else if (a == "--list")
+      ok = value(&o.list);
+    else if (a == "--board")
+      ok = value(&o.board);
+    else if (a == "--square")
+      ok = value(&o.square);
+    else if (a == "--truth")
+      ok = value(&o.truth);
+    else if (a == "--poses")
+      ok = value(&o.poses);
+    else if (a == "--points")
+      ok = value(&o.points);
+    else if (a == "--flange")
+      ok = value(&o.flange);
+    else if (!a.empty() && a[0] != '-' && o.capture.empty())
+      o.capture = a;
+    else
+      return Usage(("unknown argument '" + a + "'").c_str());
     if (!ok) return Usage(("'" + a + "' needs a value").c_str());
   }
   if (o.command == "scan") {
@@ -66,7 +82,8 @@ int main(int argc, char** argv) {
     return RunReplay(o);
   }
   if (o.command == "handeye") {
-    if (o.poses.empty() || o.calib.empty() || o.out.empty()) return Usage("handeye needs --poses, --calib and --out");
+    if (o.poses.empty() || o.calib.empty() || o.out.empty())
+      return Usage("handeye needs --poses, --calib and --out");
     return RunHandEye(o);
   }
   if (o.command == "sim-handeye") {
@@ -74,7 +91,8 @@ int main(int argc, char** argv) {
     return RunSimHandEye(o);
   }
   if (o.command == "register") {
-    if (o.points.empty() || o.calib.empty() || o.out.empty()) return Usage("register needs --points, --calib and --out");
+    if (o.points.empty() || o.calib.empty() || o.out.empty())
+      return Usage("register needs --points, --calib and --out");
     return RunRegister(o);
   }
   if (o.command == "sim-chain") {
@@ -86,7 +104,8 @@ int main(int argc, char** argv) {
     return RunSimCalib(o);
   }
   if (o.command == "calibrate") {
-    if (o.pairs.empty() == o.list.empty()) return Usage("calibrate needs one of --pairs <dir> or --list <file>");
+    if (o.pairs.empty() == o.list.empty())
+      return Usage("calibrate needs one of --pairs <dir> or --list <file>");
     if (o.board.empty()) return Usage("calibrate needs --board <cols>x<rows>");
     if (o.out.empty()) return Usage("calibrate needs --out <calib.yaml>");
     return RunCalibrate(o);

@@ -6,22 +6,24 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <vector>
-
 #include <opencv2/imgcodecs.hpp>
+#include <vector>
 
 namespace seamhead::fw {
 
 Status MakeDirectory(const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) return Status::Error(Code::kUnavailable, "%s: cannot create directory: %s", dir.c_str(), ec.message().c_str());
+  if (ec)
+    return Status::Error(Code::kUnavailable, "%s: cannot create directory: %s", dir.c_str(),
+                         ec.message().c_str());
   return Status::Ok();
 }
 
 Status WritePly(const std::string& path, const PointBuffer& p) {
   std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) return Status::Error(Code::kUnavailable, "%s: cannot write: %s", path.c_str(), std::strerror(errno));
+  if (!f)
+    return Status::Error(Code::kUnavailable, "%s: cannot write: %s", path.c_str(), std::strerror(errno));
   std::fprintf(f,
                "ply\nformat binary_little_endian 1.0\ncomment seamhead point cloud, robot frame, mm\n"
                "element vertex %d\nproperty float x\nproperty float y\nproperty float z\n"
@@ -38,7 +40,9 @@ Status WritePly(const std::string& path, const PointBuffer& p) {
   return Status::Ok();
 }
 
-int DisparityPngOffset(const SssdConfig& m) { return m.min_disparity >= 1 ? 0 : m.min_disparity - 1; }
+int DisparityPngOffset(const SssdConfig& m) {
+  return m.min_disparity >= 1 ? 0 : m.min_disparity - 1;
+}
 
 Status WriteDisparityPng(const std::string& path, ImageView<const float> d, int offset) {
   cv::Mat img(d.height, d.width, CV_16UC1, cv::Scalar(0));
@@ -50,7 +54,8 @@ Status WriteDisparityPng(const std::string& path, ImageView<const float> d, int 
       img.at<std::uint16_t>(y, x) = static_cast<std::uint16_t>(std::clamp(q, 1L, 65535L));
     }
   try {
-    if (!cv::imwrite(path, img)) return Status::Error(Code::kUnavailable, "%s: cannot write PNG", path.c_str());
+    if (!cv::imwrite(path, img))
+      return Status::Error(Code::kUnavailable, "%s: cannot write PNG", path.c_str());
   } catch (const cv::Exception& e) {
     return Status::Error(Code::kUnavailable, "%s: cannot write PNG: %s", path.c_str(), e.what());
   }
@@ -60,7 +65,8 @@ Status WriteDisparityPng(const std::string& path, ImageView<const float> d, int 
 Status ReadDisparityPng(const std::string& path, int offset, Image<float>* out) {
   const cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
   if (img.empty()) return Status::Error(Code::kNotFound, "%s: cannot read PNG", path.c_str());
-  if (img.type() != CV_16UC1) return Status::Error(Code::kInvalidArgument, "%s: not a 16-bit gray PNG", path.c_str());
+  if (img.type() != CV_16UC1)
+    return Status::Error(Code::kInvalidArgument, "%s: not a 16-bit gray PNG", path.c_str());
   out->Allocate(img.cols, img.rows);
   for (int y = 0; y < img.rows; ++y)
     for (int x = 0; x < img.cols; ++x) {
@@ -83,7 +89,8 @@ Status WriteResultJson(const std::string& path, const ScanReport& r, const ScanE
   std::fprintf(f, "  \"valid_points\": %d,\n  \"frames\": %d,\n  \"pattern_frames\": %d,\n", r.valid_points,
                r.frames, engine.plan().patterns());
   std::fprintf(f, "  \"image_size\": [%d, %d],\n", engine.calibration().width, engine.calibration().height);
-  std::fprintf(f, "  \"disparity_range_px\": [%d, %d],\n", m.min_disparity, m.min_disparity + m.num_disparities - 1);
+  std::fprintf(f, "  \"disparity_range_px\": [%d, %d],\n", m.min_disparity,
+               m.min_disparity + m.num_disparities - 1);
   std::fprintf(f, "  \"disparity_png\": {\"scale\": 16, \"offset_px\": %d},\n", DisparityPngOffset(m));
   std::fprintf(f,
                "  \"match\": {\"valid\": %d, \"unlit\": %d, \"saturated\": %d, \"lr_rejected\": %d, "
@@ -112,7 +119,8 @@ Status SaveCapture(const std::string& dir, const ScanEngine& engine, double near
       const Gray8 g = engine.raw(i, cam);
       const cv::Mat img(g.height, g.width, CV_8UC1, const_cast<std::uint8_t*>(g.data), g.stride);
       const std::string file = dir + "/" + (cam == 0 ? l : r);
-      if (!cv::imwrite(file, img)) return Status::Error(Code::kUnavailable, "%s: cannot write PNG", file.c_str());
+      if (!cv::imwrite(file, img))
+        return Status::Error(Code::kUnavailable, "%s: cannot write PNG", file.c_str());
     }
     m.frames.push_back({l, r, plan.frames[i].what});
   }
@@ -126,16 +134,19 @@ Status LoadCaptureImages(const std::string& dir, const CaptureManifest& manifest
       const std::string name = cam == 0 ? manifest.frames[i].left : manifest.frames[i].right;
       const std::string file = dir + "/" + name;
       if (!std::filesystem::exists(file))
-        return Status::Error(Code::kNotFound, "%s: missing (frame %zu %s)", file.c_str(), i, cam == 0 ? "left" : "right");
+        return Status::Error(Code::kNotFound, "%s: missing (frame %zu %s)", file.c_str(), i,
+                             cam == 0 ? "left" : "right");
       cv::Mat img;
       try {
         img = cv::imread(file, cv::IMREAD_UNCHANGED);
       } catch (const cv::Exception&) {
       }
-      if (img.empty()) return Status::Error(Code::kDataLoss, "%s: not a readable image (frame %zu)", file.c_str(), i);
+      if (img.empty())
+        return Status::Error(Code::kDataLoss, "%s: not a readable image (frame %zu)", file.c_str(), i);
       if (img.type() != CV_8UC1)
-        return Status::Error(Code::kInvalidArgument, "%s: not an 8-bit gray image (frame %zu, %d channels, depth %d)",
-                             file.c_str(), i, img.channels(), img.depth());
+        return Status::Error(Code::kInvalidArgument,
+                             "%s: not an 8-bit gray image (frame %zu, %d channels, depth %d)", file.c_str(),
+                             i, img.channels(), img.depth());
       if (img.cols != width || img.rows != height)
         return Status::Error(Code::kInvalidArgument, "%s: image is %dx%d, calibration says %dx%d (frame %zu)",
                              file.c_str(), img.cols, img.rows, width, height, i);
@@ -170,7 +181,8 @@ Status WriteFloatImage(const std::string& path, ImageView<const float> img) {
   const std::int32_t hdr[2] = {img.width, img.height};
   std::fwrite(hdr, sizeof hdr, 1, f);
   for (int y = 0; y < img.height; ++y) std::fwrite(img.row(y), sizeof(float), img.width, f);
-  return std::fclose(f) == 0 ? Status::Ok() : Status::Error(Code::kDataLoss, "%s: write failed", path.c_str());
+  return std::fclose(f) == 0 ? Status::Ok()
+                             : Status::Error(Code::kDataLoss, "%s: write failed", path.c_str());
 }
 
 }  // namespace seamhead::fw

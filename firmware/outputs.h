@@ -24,8 +24,8 @@ Status WriteDisparityPng(const std::string& path, ImageView<const float> dispari
 Status ReadDisparityPng(const std::string& path, int offset_px, Image<float>* out);
 
 struct ResultExtras {
-  std::string source;     // "sim:<scene>" or "replay:<dir>"
-  std::string report;     // optional extra JSON object members, already formatted
+  std::string source;  // "sim:<scene>" or "replay:<dir>"
+  std::string report;  // optional extra JSON object members, already formatted
 };
 Status WriteResultJson(const std::string& path, const ScanReport& r, const ScanEngine& engine,
                        const ResultExtras& extras);
@@ -34,8 +34,8 @@ Status WriteResultJson(const std::string& path, const ScanReport& r, const ScanE
 Status SaveCapture(const std::string& dir, const ScanEngine& engine, double near_mm, double far_mm);
 
 // Reads every PNG named in the manifest into the replay head, checking size.
-Status LoadCaptureImages(const std::string& dir, const CaptureManifest& manifest, int width,
-                         int height, replay::ReplayHead* head);
+Status LoadCaptureImages(const std::string& dir, const CaptureManifest& manifest, int width, int height,
+                         replay::ReplayHead* head);
 
 Status MakeDirectory(const std::string& dir);
 

@@ -16,8 +16,8 @@ Result<Rectification> ComputeRectification(const StereoCalibration& c, double al
   const cv::Mat D2 = (cv::Mat_<double>(1, 5) << c.right.k1, c.right.k2, c.right.p1, c.right.p2, c.right.k3);
   cv::Mat R1, R2, P1, P2, Q;
   try {
-    cv::stereoRectify(M1, D1, M2, D2, cv::Size(c.width, c.height), R, T, R1, R2, P1, P2, Q, 0,
-                      alpha, cv::Size(c.width, c.height));
+    cv::stereoRectify(M1, D1, M2, D2, cv::Size(c.width, c.height), R, T, R1, R2, P1, P2, Q, 0, alpha,
+                      cv::Size(c.width, c.height));
   } catch (const cv::Exception& e) {
     return Status::Error(Code::kInvalidArgument, "rectification failed: %s", e.what());
   }
@@ -28,9 +28,11 @@ Result<Rectification> ComputeRectification(const StereoCalibration& c, double al
   cv::cv2eigen(P2, r.P2);
   cv::cv2eigen(Q, r.Q);
   if (!(std::abs(r.baseline()) > 1.0))
-    return Status::Error(Code::kInvalidArgument, "rectification: baseline %.3f mm is degenerate", r.baseline());
+    return Status::Error(Code::kInvalidArgument, "rectification: baseline %.3f mm is degenerate",
+                         r.baseline());
   if (std::abs(r.P2(1, 3)) > 1e-6 * std::abs(r.P2(0, 3)))
-    return Status::Error(Code::kInvalidArgument, "rectification: cameras are stacked vertically; only horizontal rigs are supported");
+    return Status::Error(Code::kInvalidArgument,
+                         "rectification: cameras are stacked vertically; only horizontal rigs are supported");
   return r;
 }
 

@@ -3,11 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <sstream>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
 
 #include "algo/rigid_fit.h"
 
@@ -36,13 +35,14 @@ Result<std::vector<PointPair>> ReadPointPairs(const std::string& path) {
       continue;
     }
     if (n != 6 || extra)
-      return Status::Error(Code::kInvalidArgument, "%s:%d: expected 6 numbers x_cam,y_cam,z_cam,x_robot,y_robot,z_robot (mm)",
+      return Status::Error(Code::kInvalidArgument,
+                           "%s:%d: expected 6 numbers x_cam,y_cam,z_cam,x_robot,y_robot,z_robot (mm)",
                            path.c_str(), lineno);
     out.push_back({{v[0], v[1], v[2]}, {v[3], v[4], v[5]}, lineno});
   }
   if (out.size() < 4)
-    return Status::Error(Code::kInvalidArgument, "%s: %zu point pairs, registration needs at least 4", path.c_str(),
-                         out.size());
+    return Status::Error(Code::kInvalidArgument, "%s: %zu point pairs, registration needs at least 4",
+                         path.c_str(), out.size());
   return out;
 }
 
@@ -70,12 +70,14 @@ void MatchNearest(const std::vector<Eigen::Vector3d>& measured, std::vector<Eige
 }
 
 Result<Registration> RegisterPoints(const std::vector<PointPair>& all, double reject_mm) {
-  if (all.size() < 4) return Status::Error(Code::kInvalidArgument, "registration: %zu pairs, need at least 4", all.size());
+  if (all.size() < 4)
+    return Status::Error(Code::kInvalidArgument, "registration: %zu pairs, need at least 4", all.size());
   for (std::size_t i = 0; i < all.size(); ++i)
     for (std::size_t j = i + 1; j < all.size(); ++j)
       if ((all[i].cam - all[j].cam).norm() < 0.5 || (all[i].robot - all[j].robot).norm() < 0.5)
-        return Status::Error(Code::kInvalidArgument, "lines %d and %d are the same point (closer than 0.5 mm)",
-                             all[i].line, all[j].line);
+        return Status::Error(Code::kInvalidArgument,
+                             "lines %d and %d are the same point (closer than 0.5 mm)", all[i].line,
+                             all[j].line);
   std::vector<PointPair> kept = all;
   Registration reg;
   auto fit = [](const std::vector<PointPair>& p, std::size_t skip) -> Result<RigidFit> {
@@ -124,12 +126,14 @@ Result<Registration> RegisterPoints(const std::vector<PointPair>& all, double re
   return reg;
 }
 
-Result<std::vector<Eigen::Vector3d>> MeasureBoardCorners(const StereoCalibration& calib, const Rectification& rect,
-                                                         Gray8 left, Gray8 right, const BoardSpec& board) {
+Result<std::vector<Eigen::Vector3d>> MeasureBoardCorners(const StereoCalibration& calib,
+                                                         const Rectification& rect, Gray8 left, Gray8 right,
+                                                         const BoardSpec& board) {
   std::vector<cv::Point2f> c[2];
   const Gray8 img[2] = {left, right};
   for (int k = 0; k < 2; ++k) {
-    const cv::Mat m(img[k].height, img[k].width, CV_8UC1, const_cast<std::uint8_t*>(img[k].data), img[k].stride);
+    const cv::Mat m(img[k].height, img[k].width, CV_8UC1, const_cast<std::uint8_t*>(img[k].data),
+                    img[k].stride);
     if (!FindBoardCorners(m, board, &c[k]))
       return Status::Error(Code::kNotFound, "board %dx%d not found in the %s image", board.cols, board.rows,
                            k == 0 ? "left" : "right");
@@ -144,10 +148,12 @@ Result<std::vector<Eigen::Vector3d>> MeasureBoardCorners(const StereoCalibration
     const cv::Point2f ex = p[1] - p[0], ey = p[cols] - p[0];
     if (ex.x * ey.y - ex.y * ey.x > 0)
       for (int r = 0; r < rows; ++r) std::reverse(p.begin() + r * cols, p.begin() + (r + 1) * cols);
-    const cv::Mat m(img[k].height, img[k].width, CV_8UC1, const_cast<std::uint8_t*>(img[k].data), img[k].stride);
+    const cv::Mat m(img[k].height, img[k].width, CV_8UC1, const_cast<std::uint8_t*>(img[k].data),
+                    img[k].stride);
     auto outside = [&](std::size_t first, std::size_t along_row, std::size_t along_col) {
       const cv::Point2f q = p[first] + 0.5f * ((p[first] - p[along_row]) + (p[first] - p[along_col]));
-      const int x = std::clamp(static_cast<int>(q.x), 1, m.cols - 2), y = std::clamp(static_cast<int>(q.y), 1, m.rows - 2);
+      const int x = std::clamp(static_cast<int>(q.x), 1, m.cols - 2),
+                y = std::clamp(static_cast<int>(q.y), 1, m.rows - 2);
       return cv::mean(m(cv::Rect(x - 1, y - 1, 3, 3)))[0];
     };
     const std::size_t n = p.size();
@@ -160,7 +166,8 @@ Result<std::vector<Eigen::Vector3d>> MeasureBoardCorners(const StereoCalibration
     cv::eigen2cv(cams[k]->K(), K);
     cv::eigen2cv(Eigen::Matrix3d(k == 0 ? rect.R1 : rect.R2), R);
     cv::eigen2cv(Eigen::Matrix<double, 3, 4>(k == 0 ? rect.P1 : rect.P2), P);
-    const cv::Mat D = (cv::Mat_<double>(1, 5) << cams[k]->k1, cams[k]->k2, cams[k]->p1, cams[k]->p2, cams[k]->k3);
+    const cv::Mat D =
+        (cv::Mat_<double>(1, 5) << cams[k]->k1, cams[k]->k2, cams[k]->p1, cams[k]->p2, cams[k]->k3);
     cv::undistortPoints(c[k], u[k], K, D, R, P,
                         cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-9));
   }

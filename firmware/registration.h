@@ -2,11 +2,10 @@
 // measuring chessboard corners as 3-D targets with the calibrated head.
 #pragma once
 
-#include <string>
-#include <vector>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <string>
+#include <vector>
 
 #include "algo/calibration.h"
 #include "algo/core/image.h"
@@ -48,7 +47,8 @@ Result<Registration> RegisterPoints(const std::vector<PointPair>& pairs, double 
 // the left camera frame (mm), row by row in the board frame: x along the
 // `cols` direction, y along the rows, z toward the camera, corner 0 the one
 // whose diagonally outside square is dark.
-Result<std::vector<Eigen::Vector3d>> MeasureBoardCorners(const StereoCalibration& calib, const Rectification& rect,
-                                                         Gray8 left, Gray8 right, const BoardSpec& board);
+Result<std::vector<Eigen::Vector3d>> MeasureBoardCorners(const StereoCalibration& calib,
+                                                         const Rectification& rect, Gray8 left, Gray8 right,
+                                                         const BoardSpec& board);
 
 }  // namespace seamhead::fw

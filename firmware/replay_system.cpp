@@ -23,15 +23,17 @@ Status ReplaySystem::Configure(const std::string& dir, const ScanConfig& config)
     plan.frames[plan.count++] = {f.role, f.role == hal::Illumination::kPattern ? pattern++ : 0};
   }
   if (pattern < 2)
-    return Status::Error(Code::kInvalidArgument, "%s/capture.yaml: %d pattern frames, matching needs 2 or more",
-                         dir.c_str(), pattern);
+    return Status::Error(Code::kInvalidArgument,
+                         "%s/capture.yaml: %d pattern frames, matching needs 2 or more", dir.c_str(),
+                         pattern);
   if (pattern > limits::kMaxPatternFrames)
-    return Status::Error(Code::kOutOfRange, "%s/capture.yaml: %d pattern frames, at most %d", dir.c_str(), pattern,
-                         limits::kMaxPatternFrames);
+    return Status::Error(Code::kOutOfRange, "%s/capture.yaml: %d pattern frames, at most %d", dir.c_str(),
+                         pattern, limits::kMaxPatternFrames);
   SH_TRY(head_->Configure(calib.width, calib.height, roles));
   SH_TRY(LoadCaptureImages(dir, manifest, calib.width, calib.height, head_.get()));
   SH_ASSIGN_OR_RETURN(const Rectification rect, ComputeRectification(calib, config_.rectify_alpha));
-  return engine_.Configure(calib, rect, config_, plan, head_->camera(), head_->projector(), head_->camera_trigger(), &pool_);
+  return engine_.Configure(calib, rect, config_, plan, head_->camera(), head_->projector(),
+                           head_->camera_trigger(), &pool_);
 }
 
 }  // namespace seamhead::fw

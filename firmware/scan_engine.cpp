@@ -35,9 +35,12 @@ FramePlan MakeFramePlan(int pattern_frames, bool uniform, bool dark) {
 
 const char* RoleName(hal::Illumination what) {
   switch (what) {
-    case hal::Illumination::kPattern: return "pattern";
-    case hal::Illumination::kUniform: return "uniform";
-    case hal::Illumination::kDark: return "dark";
+    case hal::Illumination::kPattern:
+      return "pattern";
+    case hal::Illumination::kUniform:
+      return "uniform";
+    case hal::Illumination::kDark:
+      return "dark";
   }
   return "?";
 }
@@ -45,24 +48,23 @@ const char* RoleName(hal::Illumination what) {
 Status DisparityRange(const Rectification& rect, double near_mm, double far_mm, int* min_disparity,
                       int* num_disparities) {
   if (!(near_mm > 0) || !(far_mm > near_mm))
-    return Status::Error(Code::kOutOfRange, "working range [%g, %g] mm: need 0 < near < far",
-                         near_mm, far_mm);
+    return Status::Error(Code::kOutOfRange, "working range [%g, %g] mm: need 0 < near < far", near_mm,
+                         far_mm);
   constexpr int kMargin = 2;  // px beyond the range so the parabola has both neighbours
   const int lo = static_cast<int>(std::floor(rect.DisparityAt(far_mm))) - kMargin;
   const int hi = static_cast<int>(std::ceil(rect.DisparityAt(near_mm))) + kMargin;
   if (hi - lo + 1 > limits::kMaxDisparities)
     return Status::Error(Code::kOutOfRange,
-                         "working range [%g, %g] mm needs %d disparities, the matcher holds %d",
-                         near_mm, far_mm, hi - lo + 1, limits::kMaxDisparities);
+                         "working range [%g, %g] mm needs %d disparities, the matcher holds %d", near_mm,
+                         far_mm, hi - lo + 1, limits::kMaxDisparities);
   *min_disparity = lo;
   *num_disparities = hi - lo + 1;
   return Status::Ok();
 }
 
 Status ScanEngine::Configure(const StereoCalibration& calib, const Rectification& rect,
-                             const ScanConfig& config, const FramePlan& plan,
-                             hal::StereoCamera& camera, hal::Projector& projector,
-                             hal::DigitalOut& trigger, Executor* executor) {
+                             const ScanConfig& config, const FramePlan& plan, hal::StereoCamera& camera,
+                             hal::Projector& projector, hal::DigitalOut& trigger, Executor* executor) {
   state_ = State::kUnconfigured;
   executor_ = executor ? executor : &serial_;
   const int w = calib.width, h = calib.height;
@@ -142,8 +144,8 @@ Status ScanEngine::Capture(ScanReport* report) {
       (void)camera_->Stop();
       return s.WithContext("frame %d (%s): ", i, RoleName(role.what));
     }
-    Result<hal::FrameInfo> info = camera_->Retrieve(raw_[2 * i].view(), raw_[2 * i + 1].view(),
-                                                    config_.frame_timeout_ms);
+    Result<hal::FrameInfo> info =
+        camera_->Retrieve(raw_[2 * i].view(), raw_[2 * i + 1].view(), config_.frame_timeout_ms);
     if (!info.ok()) {
       (void)camera_->Stop();
       return info.status().WithContext("frame %d (%s): ", i, RoleName(role.what));
@@ -152,8 +154,8 @@ Status ScanEngine::Capture(ScanReport* report) {
       report->first_sequence = info->sequence;
     } else if (info->sequence != last + 1) {
       (void)camera_->Stop();
-      return Status::Error(Code::kDataLoss, "frame %d: sequence jumped from %u to %u (frames lost)",
-                           i, last, info->sequence);
+      return Status::Error(Code::kDataLoss, "frame %d: sequence jumped from %u to %u (frames lost)", i, last,
+                           info->sequence);
     }
     last = info->sequence;
   }
@@ -197,8 +199,8 @@ Status ScanEngine::Scan(ScanReport* report) {
     ++n;
   }
   if (Status s = matcher_.Match({match_left_.data(), static_cast<std::size_t>(n)},
-                                {match_right_.data(), static_cast<std::size_t>(n)},
-                                disparity_.view(), &r.match, executor_);
+                                {match_right_.data(), static_cast<std::size_t>(n)}, disparity_.view(),
+                                &r.match, executor_);
       !s.ok())
     return Fail(s);
   r.ms.match = MsSince(t0);

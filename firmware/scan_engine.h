@@ -44,11 +44,11 @@ struct ScanConfig {
   bool capture_uniform = true;
   bool capture_dark = true;
   int frame_timeout_ms = 200;
-  SssdConfig matcher;            // disparity range is set from the working range
+  SssdConfig matcher;                  // disparity range is set from the working range
   double near_mm = 520, far_mm = 700;  // working range, depth along the rectified axis
-  double rectify_alpha = 0.0;    // 0: only valid pixels, 1: all source pixels (stereoRectify)
-  int speckle_min_region_px = 64;  // disparity regions smaller than this are removed (0: off)
-  double speckle_max_step_px = 1.0; // neighbours closer than this belong to one region
+  double rectify_alpha = 0.0;          // 0: only valid pixels, 1: all source pixels (stereoRectify)
+  int speckle_min_region_px = 64;      // disparity regions smaller than this are removed (0: off)
+  double speckle_max_step_px = 1.0;    // neighbours closer than this belong to one region
 };
 
 struct StageTimes {
@@ -70,15 +70,27 @@ using ProgressFn = void (*)(void* context, const char* stage, double ms);
 
 class ScanEngine {
  public:
-  enum class State { kUnconfigured, kIdle, kCapturing, kRectifying, kMatching, kFiltering, kTriangulating, kFault };
+  enum class State {
+    kUnconfigured,
+    kIdle,
+    kCapturing,
+    kRectifying,
+    kMatching,
+    kFiltering,
+    kTriangulating,
+    kFault
+  };
 
-  Status Configure(const StereoCalibration& calib, const Rectification& rect,
-                   const ScanConfig& config, const FramePlan& plan, hal::StereoCamera& camera,
-                   hal::Projector& projector, hal::DigitalOut& trigger, Executor* executor = nullptr);
+  Status Configure(const StereoCalibration& calib, const Rectification& rect, const ScanConfig& config,
+                   const FramePlan& plan, hal::StereoCamera& camera, hal::Projector& projector,
+                   hal::DigitalOut& trigger, Executor* executor = nullptr);
   // Runs one full scan. On error the state becomes kFault and the Status says
   // which frame or stage failed; buffers keep what was produced so far.
   Status Scan(ScanReport* report);
-  void SetProgress(ProgressFn fn, void* context) { progress_ = fn; progress_ctx_ = context; }
+  void SetProgress(ProgressFn fn, void* context) {
+    progress_ = fn;
+    progress_ctx_ = context;
+  }
 
   State state() const { return state_; }
   const FramePlan& plan() const { return plan_; }
@@ -96,8 +108,13 @@ class ScanEngine {
  private:
   Status Capture(ScanReport* report);
   static void RectifyTask(void* self, int index);
-  Status Fail(Status s) { state_ = State::kFault; return s; }
-  void Progress(const char* stage, double ms) { if (progress_) progress_(progress_ctx_, stage, ms); }
+  Status Fail(Status s) {
+    state_ = State::kFault;
+    return s;
+  }
+  void Progress(const char* stage, double ms) {
+    if (progress_) progress_(progress_ctx_, stage, ms);
+  }
 
   State state_ = State::kUnconfigured;
   StereoCalibration calib_;

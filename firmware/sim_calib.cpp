@@ -1,17 +1,16 @@
 #include "firmware/sim_calib.h"
 
+#include <Eigen/Dense>
 #include <cmath>
 #include <cstdio>
-#include <random>
-
-#include <Eigen/Dense>
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 
 #include "firmware/config_files.h"
 #include "firmware/outputs.h"
 #include "firmware/rectification.h"
 #include "firmware/sim_system.h"
-#include <opencv2/core.hpp>
 #include "hal/sim/sim_head.h"
 
 namespace seamhead::fw {
@@ -36,10 +35,11 @@ Eigen::Vector3d BoardCorner(const Eigen::Isometry3d& robot_from_board, const Boa
   return robot_from_board * Eigen::Vector3d(col * b.square_mm, row * b.square_mm, 0);
 }
 
-Eigen::Isometry3d RandomBoardPose(const sim::RigConfig& rig, const BoardSpec& b, double near_mm, double far_mm,
-                                  double max_tilt_deg, unsigned* st) {
+Eigen::Isometry3d RandomBoardPose(const sim::RigConfig& rig, const BoardSpec& b, double near_mm,
+                                  double far_mm, double max_tilt_deg, unsigned* st) {
   const double z = 0.5 * (near_mm + far_mm) + 0.5 * (far_mm - near_mm) * Uniform(st);
-  const double half_w = 0.5 * rig.left.width / rig.left.fx * z, half_h = 0.5 * rig.left.height / rig.left.fy * z;
+  const double half_w = 0.5 * rig.left.width / rig.left.fx * z,
+               half_h = 0.5 * rig.left.height / rig.left.fy * z;
   const double bw = (b.cols + 1) * b.square_mm, bh = (b.rows + 1) * b.square_mm;
   const double x = 0.8 * std::max(0.0, half_w - 0.6 * bw - 40) * Uniform(st);
   const double y = 0.8 * std::max(0.0, half_h - 0.6 * bh) * Uniform(st);
@@ -102,10 +102,12 @@ Result<ChainResult> RunRegistrationChain(const sim::RigConfig& rig, const Stereo
   auto measure = [&](const Eigen::Isometry3d& robot_from_board, std::vector<Eigen::Vector3d>* cam,
                      std::vector<Eigen::Vector3d>* truth) -> Status {
     SH_TRY(RenderBoard(head, rig, robot_from_board, o.board, &l, &r));
-    SH_ASSIGN_OR_RETURN(std::vector<Eigen::Vector3d> m, MeasureBoardCorners(calib, rect, l.view(), r.view(), o.board));
+    SH_ASSIGN_OR_RETURN(std::vector<Eigen::Vector3d> m,
+                        MeasureBoardCorners(calib, rect, l.view(), r.view(), o.board));
     truth->clear();
     for (int row = 0; row < o.board.rows; ++row)
-      for (int col = 0; col < o.board.cols; ++col) truth->push_back(BoardCorner(robot_from_board, o.board, col, row));
+      for (int col = 0; col < o.board.cols; ++col)
+        truth->push_back(BoardCorner(robot_from_board, o.board, col, row));
     // Pair each measured corner with its true corner (nearest in the true
     // left camera frame; corners are a square apart, errors a fraction of a mm).
     std::vector<Eigen::Vector3d> truth_left;
@@ -120,19 +122,24 @@ Result<ChainResult> RunRegistrationChain(const sim::RigConfig& rig, const Stereo
   std::vector<PointPair> pairs;
   std::FILE* csv = std::fopen((dir + "/points.csv").c_str(), "w");
   if (!csv) return Status::Error(Code::kUnavailable, "%s/points.csv: cannot write", dir.c_str());
-  std::fprintf(csv, "# x_cam,y_cam,z_cam,x_robot,y_robot,z_robot (mm): head-measured board corners and the robot's\n"
-                    "# touch measurements of the same corners (simulated, sigma %.3f mm per axis)\n", o.robot_noise_mm);
+  std::fprintf(
+      csv,
+      "# x_cam,y_cam,z_cam,x_robot,y_robot,z_robot (mm): head-measured board corners and the robot's\n"
+      "# touch measurements of the same corners (simulated, sigma %.3f mm per axis)\n",
+      o.robot_noise_mm);
   int line = 2;
   for (int i = 0; i < o.register_poses; ++i) {
     const Eigen::Isometry3d board = rig.robot_from_head * RandomBoardPose(rig, o.board, 520, 680, 25, &st);
     std::vector<Eigen::Vector3d> cam, truth;
-    if (Status s = measure(board, &cam, &truth); !s.ok()) return s.WithContext("registration pose %d: ", i + 1);
+    if (Status s = measure(board, &cam, &truth); !s.ok())
+      return s.WithContext("registration pose %d: ", i + 1);
     const int c = o.board.cols - 1, rr = o.board.rows - 1;
     for (int idx : {0, c, rr * o.board.cols, rr * o.board.cols + c, (rr / 2) * o.board.cols + c / 2}) {
-      const Eigen::Vector3d touched = truth[idx] + o.robot_noise_mm * Eigen::Vector3d(gauss(), gauss(), gauss());
+      const Eigen::Vector3d touched =
+          truth[idx] + o.robot_noise_mm * Eigen::Vector3d(gauss(), gauss(), gauss());
       pairs.push_back({cam[idx], touched, ++line});
-      std::fprintf(csv, "%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", cam[idx].x(), cam[idx].y(), cam[idx].z(), touched.x(),
-                   touched.y(), touched.z());
+      std::fprintf(csv, "%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", cam[idx].x(), cam[idx].y(), cam[idx].z(),
+                   touched.x(), touched.y(), touched.z());
     }
   }
   std::fclose(csv);
@@ -156,14 +163,16 @@ Result<ChainResult> RunRegistrationChain(const sim::RigConfig& rig, const Stereo
   // the scan's own disparity map.
   std::vector<Eigen::Vector3d> scan_measured, scan_truth;
   for (int i = 0; i < o.scan_poses; ++i) {
-    const Eigen::Isometry3d board_pose = rig.robot_from_head * RandomBoardPose(rig, o.board, 540, 660, 20, &st);
+    const Eigen::Isometry3d board_pose =
+        rig.robot_from_head * RandomBoardPose(rig, o.board, 540, 660, 20, &st);
     sim::Primitive board;
     board.type = sim::Primitive::Type::kPlane;
     Eigen::Isometry3d centre = Eigen::Isometry3d::Identity();
     centre.translation() = Eigen::Vector3d(0.5 * (o.board.cols - 1) * o.board.square_mm,
                                            0.5 * (o.board.rows - 1) * o.board.square_mm, 0);
     board.pose = board_pose * centre;
-    board.size = Eigen::Vector3d((o.board.cols + 3) * o.board.square_mm, (o.board.rows + 3) * o.board.square_mm, 0);
+    board.size =
+        Eigen::Vector3d((o.board.cols + 3) * o.board.square_mm, (o.board.rows + 3) * o.board.square_mm, 0);
     board.material.albedo = 0.40;
     board.material.dark_albedo = 0.14;
     board.material.specular = 0.0;
@@ -189,20 +198,25 @@ Result<ChainResult> RunRegistrationChain(const sim::RigConfig& rig, const Stereo
     SH_TRY(sys->engine().Scan(&rep).WithContext("scan pose %d: ", i + 1));
     const ScanEngine& e = sys->engine();
     const int uni = e.plan().Find(hal::Illumination::kUniform);
-    if (uni < 0) return Status::Error(Code::kInvalidArgument, "scan targets need a uniform frame in the plan");
+    if (uni < 0)
+      return Status::Error(Code::kInvalidArgument, "scan targets need a uniform frame in the plan");
     const Gray8 g = e.rectified(uni, 0);
     const cv::Mat img(g.height, g.width, CV_8UC1, const_cast<std::uint8_t*>(g.data), g.stride);
     std::vector<cv::Point2f> corners;
     if (!FindBoardCorners(img, o.board, &corners))
-      return Status::Error(Code::kNotFound, "scan pose %d: board not found in the rectified uniform image", i + 1);
+      return Status::Error(Code::kNotFound, "scan pose %d: board not found in the rectified uniform image",
+                           i + 1);
     const ImageView<const float> disp = e.disparity();
     const Rectification& rect_s = e.rectification();
     std::vector<Eigen::Vector3d> cam_pts;
     for (const cv::Point2f& q : corners) {
       const int x0 = static_cast<int>(std::floor(q.x)), y0 = static_cast<int>(std::floor(q.y));
       if (x0 < 0 || y0 < 0 || x0 + 1 >= disp.width || y0 + 1 >= disp.height) continue;
-      const float d00 = disp.at(x0, y0), d10 = disp.at(x0 + 1, y0), d01 = disp.at(x0, y0 + 1), d11 = disp.at(x0 + 1, y0 + 1);
-      if (!IsValidDisparity(d00) || !IsValidDisparity(d10) || !IsValidDisparity(d01) || !IsValidDisparity(d11)) continue;
+      const float d00 = disp.at(x0, y0), d10 = disp.at(x0 + 1, y0), d01 = disp.at(x0, y0 + 1),
+                  d11 = disp.at(x0 + 1, y0 + 1);
+      if (!IsValidDisparity(d00) || !IsValidDisparity(d10) || !IsValidDisparity(d01) ||
+          !IsValidDisparity(d11))
+        continue;
       const double ax = q.x - x0, ay = q.y - y0;
       const double d = (1 - ay) * ((1 - ax) * d00 + ax * d10) + ay * ((1 - ax) * d01 + ax * d11);
       const Eigen::Vector4d h = rect_s.Q * Eigen::Vector4d(q.x, q.y, d, 1.0);
@@ -224,14 +238,16 @@ Result<ChainResult> RunRegistrationChain(const sim::RigConfig& rig, const Stereo
 }
 
 Status RenderCalibrationImages(const sim::RigConfig& rig, const SimCalibOptions& o, const std::string& dir) {
-  if (o.poses < 3 || o.poses > 100) return Status::Error(Code::kOutOfRange, "--poses %d: must be 3..100", o.poses);
+  if (o.poses < 3 || o.poses > 100)
+    return Status::Error(Code::kOutOfRange, "--poses %d: must be 3..100", o.poses);
   SH_TRY(MakeDirectory(dir));
   const StereoCalibration truth = TrueCalibration(rig);
   SH_TRY(SaveCalibration(dir + "/truth.yaml", truth, nullptr));
   std::FILE* poses = std::fopen((dir + "/board_poses.yaml").c_str(), "w");
   if (!poses) return Status::Error(Code::kUnavailable, "%s/board_poses.yaml: cannot write", dir.c_str());
-  std::fprintf(poses, "# board frame -> robot frame per image (origin at the first inner corner, x along cols,\n"
-                      "# y along rows, z into the board), 4x4 row-major, mm\nposes:\n");
+  std::fprintf(poses,
+               "# board frame -> robot frame per image (origin at the first inner corner, x along cols,\n"
+               "# y along rows, z into the board), 4x4 row-major, mm\nposes:\n");
 
   std::mt19937 rng(o.seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -284,7 +300,8 @@ Status RenderCalibrationImages(const sim::RigConfig& rig, const SimCalibOptions&
       std::snprintf(name, sizeof name, "%s%02d.png", cam == 0 ? "left" : "right", i + 1);
       const Image<std::uint8_t>& img = cam == 0 ? l : r;
       const cv::Mat m(h, w, CV_8UC1, const_cast<std::uint8_t*>(img.data()));
-      if (!cv::imwrite(dir + "/" + name, m)) return Status::Error(Code::kUnavailable, "%s/%s: cannot write", dir.c_str(), name);
+      if (!cv::imwrite(dir + "/" + name, m))
+        return Status::Error(Code::kUnavailable, "%s/%s: cannot write", dir.c_str(), name);
     }
     // Board frame as OpenCV's calibration sees it: origin at the first inner
     // corner (local -x, -y corner of the dark square grid), x along columns.

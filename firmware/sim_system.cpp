@@ -1,11 +1,10 @@
 #include "firmware/sim_system.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <vector>
-
-#include <Eigen/Dense>
 
 #include "firmware/rectification.h"
 
@@ -20,7 +19,8 @@ Status SimSystem::Configure(const sim::RigConfig& rig, const sim::Scene& scene, 
   SH_ASSIGN_OR_RETURN(const Rectification rect, ComputeRectification(c, config.rectify_alpha));
   const FramePlan plan =
       MakeFramePlan(SawtoothFrameCount(config.patterns), config.capture_uniform, config.capture_dark);
-  return engine_.Configure(c, rect, config, plan, head_->camera(), head_->projector(), head_->camera_trigger(), &pool_);
+  return engine_.Configure(c, rect, config, plan, head_->camera(), head_->projector(),
+                           head_->camera_trigger(), &pool_);
 }
 
 DepthReport SimSystem::Evaluate(Image<float>* error_map) const {
@@ -88,11 +88,12 @@ DepthReport SimSystem::Evaluate(Image<float>* error_map) const {
 std::string DepthReportJson(const DepthReport& r) {
   char buf[512];
   std::snprintf(buf, sizeof buf,
-                "  \"depth\": {\"mean_abs_mm\": %.5f, \"mean_signed_mm\": %.5f, \"rms_mm\": %.5f, \"p95_mm\": %.5f, \"max_abs_mm\": %.4f, "
+                "  \"depth\": {\"mean_abs_mm\": %.5f, \"mean_signed_mm\": %.5f, \"rms_mm\": %.5f, "
+                "\"p95_mm\": %.5f, \"max_abs_mm\": %.4f, "
                 "\"valid_fraction\": %.5f, \"bad_1mm_fraction\": %.6f, \"truth_pixels\": %d, "
                 "\"matched_pixels\": %d, \"outside_truth_points\": %d}",
-                r.mean_abs_mm, r.mean_signed_mm, r.rms_mm, r.p95_mm, r.max_abs_mm, r.valid_fraction, r.bad_1mm_fraction,
-                r.truth_pixels, r.matched_pixels, r.outside_truth);
+                r.mean_abs_mm, r.mean_signed_mm, r.rms_mm, r.p95_mm, r.max_abs_mm, r.valid_fraction,
+                r.bad_1mm_fraction, r.truth_pixels, r.matched_pixels, r.outside_truth);
   return buf;
 }
 

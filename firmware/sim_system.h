@@ -15,9 +15,9 @@ namespace seamhead::fw {
 struct DepthReport {
   double mean_abs_mm = 0, mean_signed_mm = 0, rms_mm = 0, p95_mm = 0, max_abs_mm = 0;
   double valid_fraction = 0, bad_1mm_fraction = 0;
-  int truth_pixels = 0;     // rectified left pixels that see lit surface in both cameras
-  int matched_pixels = 0;   // of those, pixels with a disparity
-  int outside_truth = 0;    // disparities where the truth says nothing is seen by both
+  int truth_pixels = 0;    // rectified left pixels that see lit surface in both cameras
+  int matched_pixels = 0;  // of those, pixels with a disparity
+  int outside_truth = 0;   // disparities where the truth says nothing is seen by both
 };
 
 class SimSystem {

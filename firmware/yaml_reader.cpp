@@ -37,12 +37,11 @@ Result<YamlFile> YamlFile::Load(const std::string& filename) {
   try {
     f.root_ = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    return Status::Error(Code::kInvalidArgument, "%s:%d: corrupt YAML: %s", filename.c_str(),
-                         e.mark.line + 1, e.msg.c_str());
+    return Status::Error(Code::kInvalidArgument, "%s:%d: corrupt YAML: %s", filename.c_str(), e.mark.line + 1,
+                         e.msg.c_str());
   }
   if (!f.root_.IsMap())
-    return Status::Error(Code::kInvalidArgument, "%s: top level is not a mapping of keys",
-                         filename.c_str());
+    return Status::Error(Code::kInvalidArgument, "%s: top level is not a mapping of keys", filename.c_str());
   return f;
 }
 
@@ -51,13 +50,14 @@ Status YamlNode::Error(const char* key, const char* what) const {
   const YAML::Node n = key && node_.IsMap() && node_[key] ? node_[key] : node_;
   const int line = n.Mark().line >= 0 ? n.Mark().line + 1 : 0;
   if (line > 0)
-    return Status::Error(Code::kInvalidArgument, "%s:%d: key '%s' %s", file_->name().c_str(),
-                         line, k.c_str(), what);
-  return Status::Error(Code::kInvalidArgument, "%s: key '%s' %s", file_->name().c_str(),
-                       k.c_str(), what);
+    return Status::Error(Code::kInvalidArgument, "%s:%d: key '%s' %s", file_->name().c_str(), line, k.c_str(),
+                         what);
+  return Status::Error(Code::kInvalidArgument, "%s: key '%s' %s", file_->name().c_str(), k.c_str(), what);
 }
 
-bool YamlNode::Has(const char* key) const { return node_.IsMap() && node_[key]; }
+bool YamlNode::Has(const char* key) const {
+  return node_.IsMap() && node_[key];
+}
 
 Result<YamlNode> YamlNode::Child(const char* key) const {
   if (!Has(key)) return Error(key, "is missing");
@@ -116,7 +116,8 @@ Result<std::vector<double>> YamlNode::Numbers(const char* key, int n) const {
   }
   std::vector<double> out(n);
   for (int i = 0; i < n; ++i)
-    if (!Convert(s[i], &out[i]) || !std::isfinite(out[i])) return Error(key, "has an entry that is not a number");
+    if (!Convert(s[i], &out[i]) || !std::isfinite(out[i]))
+      return Error(key, "has an entry that is not a number");
   return out;
 }
 

@@ -3,12 +3,12 @@
 // (allocates); yaml-cpp's exceptions stop at this boundary.
 #pragma once
 
-#include <string>
-#include <vector>
+#include <yaml-cpp/yaml.h>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
-#include <yaml-cpp/yaml.h>
+#include <string>
+#include <vector>
 
 #include "algo/core/status.h"
 

@@ -31,8 +31,7 @@ class StereoCamera {
   Result<FrameInfo> Retrieve(MutableGray8 left, MutableGray8 right, int timeout_ms) {
     if (left.width != width() || left.height != height() || right.width != width() ||
         right.height != height())
-      return Status::Error(Code::kInvalidArgument, "camera: buffers are not %dx%d", width(),
-                           height());
+      return Status::Error(Code::kInvalidArgument, "camera: buffers are not %dx%d", width(), height());
     return DoRetrieve(left, right, timeout_ms);
   }
 

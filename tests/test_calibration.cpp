@@ -6,8 +6,8 @@
 #include <fstream>
 
 #include "firmware/calibrate.h"
-#include "firmware/handeye.h"
 #include "firmware/config_files.h"
+#include "firmware/handeye.h"
 #include "firmware/sim_calib.h"
 #include "firmware/sim_system.h"
 #include "test_util.h"
@@ -26,8 +26,8 @@ TEST(CalibrateRealPhotos, OpenCvStereoSampleBeatsTheSampleByAQuarter) {
   EXPECT_EQ(pairs->size(), 13u);
   auto r = fw::CalibrateStereo(*pairs, {9, 6, 25.0});
   ASSERT_TRUE(r.ok()) << r.status().message();
-  std::printf("opencv-doc pairs: RMS %.4f px (sample 0.634), epipolar %.4f px (sample 0.445), %zu pairs\n", r->rms_px,
-              r->epipolar_px, r->used.size());
+  std::printf("opencv-doc pairs: RMS %.4f px (sample 0.634), epipolar %.4f px (sample 0.445), %zu pairs\n",
+              r->rms_px, r->epipolar_px, r->used.size());
   EXPECT_LE(r->rms_px, 0.48);
   EXPECT_LE(r->epipolar_px, 0.33);
   EXPECT_EQ(r->used.size(), 13u);
@@ -46,7 +46,8 @@ TEST(CalibrateRealPhotos, BadInputIsRefusedWithTheFile) {
   // A board size that does not match.
   auto r = fw::CalibrateStereo(*pairs, {10, 7, 25.0});
   ASSERT_FALSE(r.ok());
-  EXPECT_TRUE(Contains(r.status().message(), "board 10x7 not found in any of 13 pairs")) << r.status().message();
+  EXPECT_TRUE(Contains(r.status().message(), "board 10x7 not found in any of 13 pairs"))
+      << r.status().message();
   // Fewer than three usable pairs.
   std::vector<fw::ImagePair> two(pairs->begin(), pairs->begin() + 2);
   r = fw::CalibrateStereo(two, {9, 6, 25.0});
@@ -81,9 +82,10 @@ TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
   ASSERT_TRUE(r.ok()) << r.status().message();
   const StereoCalibration truth = fw::TrueCalibration(*rig);
   const fw::CalibrationErrors e = fw::CompareCalibration(r->calib, truth);
-  std::printf("sim calibration: %zu pairs, RMS %.4f px, focal %.4f %%, principal point %.3f px, baseline %.4f mm, "
-              "rotation %.5f deg\n",
-              r->used.size(), r->rms_px, e.focal_percent, e.principal_px, e.baseline_mm, e.rotation_deg);
+  std::printf(
+      "sim calibration: %zu pairs, RMS %.4f px, focal %.4f %%, principal point %.3f px, baseline %.4f mm, "
+      "rotation %.5f deg\n",
+      r->used.size(), r->rms_px, e.focal_percent, e.principal_px, e.baseline_mm, e.rotation_deg);
   EXPECT_GE(r->used.size(), 15u);
   EXPECT_LE(e.focal_percent, 0.2);
   EXPECT_LE(e.baseline_mm, 0.2);
@@ -100,8 +102,8 @@ TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
   fw::ScanReport report;
   ASSERT_TRUE(sys->engine().Scan(&report).ok());
   const fw::DepthReport depth = sys->Evaluate();
-  std::printf("plate through recovered calibration: rms %.4f mm, mean |e| %.4f mm, valid %.4f\n", depth.rms_mm,
-              depth.mean_abs_mm, depth.valid_fraction);
+  std::printf("plate through recovered calibration: rms %.4f mm, mean |e| %.4f mm, valid %.4f\n",
+              depth.rms_mm, depth.mean_abs_mm, depth.valid_fraction);
   EXPECT_LE(depth.rms_mm, 0.3);
   EXPECT_GE(depth.valid_fraction, 0.95);
 
@@ -122,8 +124,9 @@ TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
   EXPECT_LE(t.max_abs.z(), 0.8);
   // The same targets located by full spacetime scans (disparity at the corner).
   const fw::AxisErrors& sc = chain->scan_targets;
-  std::printf("chain targets in scans (%d): mean |e| [%.3f %.3f %.3f] mm, max |e| [%.3f %.3f %.3f] mm\n", sc.count,
-              sc.mean_abs.x(), sc.mean_abs.y(), sc.mean_abs.z(), sc.max_abs.x(), sc.max_abs.y(), sc.max_abs.z());
+  std::printf("chain targets in scans (%d): mean |e| [%.3f %.3f %.3f] mm, max |e| [%.3f %.3f %.3f] mm\n",
+              sc.count, sc.mean_abs.x(), sc.mean_abs.y(), sc.mean_abs.z(), sc.max_abs.x(), sc.max_abs.y(),
+              sc.max_abs.z());
   EXPECT_GT(sc.count, 100);
   EXPECT_LE(sc.mean_abs.x(), 0.10);
   EXPECT_LE(sc.mean_abs.y(), 0.10);
@@ -137,10 +140,11 @@ TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
   auto he = fw::RunHandEyeSimulation(*rig, r->calib, fw::HandEyeSimOptions{}, dir + "/handeye");
   ASSERT_TRUE(he.ok()) << he.status().message();
   const fw::AxisErrors& h = he->targets;
-  std::printf("hand-eye (%s, %d stations): T_flange_cam off by %.3f mm, %.4f deg; targets mean |e| [%.3f %.3f %.3f] "
-              "mm, max |e| [%.3f %.3f %.3f] mm\n",
-              he->solve.method.c_str(), he->solve.stations_used, he->translation_error_mm, he->rotation_error_deg,
-              h.mean_abs.x(), h.mean_abs.y(), h.mean_abs.z(), h.max_abs.x(), h.max_abs.y(), h.max_abs.z());
+  std::printf(
+      "hand-eye (%s, %d stations): T_flange_cam off by %.3f mm, %.4f deg; targets mean |e| [%.3f %.3f %.3f] "
+      "mm, max |e| [%.3f %.3f %.3f] mm\n",
+      he->solve.method.c_str(), he->solve.stations_used, he->translation_error_mm, he->rotation_error_deg,
+      h.mean_abs.x(), h.mean_abs.y(), h.mean_abs.z(), h.max_abs.x(), h.max_abs.y(), h.max_abs.z());
   EXPECT_EQ(he->solve.residual_mm.size(), 5u) << "all five OpenCV methods compared";
   EXPECT_LE(he->translation_error_mm, 0.3);
   EXPECT_LE(he->rotation_error_deg, 0.05);
@@ -161,7 +165,8 @@ TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
   const PointBuffer& pts = sys2->engine().points();
   const double ny = -std::sin(15 * M_PI / 180), nz = std::cos(15 * M_PI / 180);
   double mean = 0;
-  for (int i = 0; i < pts.count; ++i) mean += std::abs(ny * pts.xyz[3 * i + 1] + nz * pts.xyz[3 * i + 2]) / pts.count;
+  for (int i = 0; i < pts.count; ++i)
+    mean += std::abs(ny * pts.xyz[3 * i + 1] + nz * pts.xyz[3 * i + 2]) / pts.count;
   std::printf("scan through hand-eye: %d points, mean distance to the true plate %.3f mm\n", pts.count, mean);
   EXPECT_GT(pts.count, 1000000);
   EXPECT_LT(mean, 0.4);

@@ -1,7 +1,6 @@
 // Configuration and calibration files: good files load, bad ones are refused
 // with one line naming the file, the key and where possible the line.
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <opencv2/core.hpp>
@@ -40,7 +39,8 @@ TEST(Config, MissingFileNamesIt) {
 
 TEST(Config, CorruptYamlGivesFileAndLine) {
   const std::string dir = test::TempDir("corrupt");
-  const std::string p = test::WriteFile(dir, "bad.yaml", "objects:\n  - type: plane\n    size_mm: [1, 2\n  bad: ]\n");
+  const std::string p =
+      test::WriteFile(dir, "bad.yaml", "objects:\n  - type: plane\n    size_mm: [1, 2\n  bad: ]\n");
   auto r = fw::LoadScene(p);
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(Contains(r.status().message(), p + ":")) << r.status().message();
@@ -118,9 +118,10 @@ TEST(Calibration, RefusesNonRotationsAndBadShapes) {
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(Contains(r.status().message(), "T_robot_cam")) << r.status().message();
 
-  const auto p = test::WriteFile(dir, "c.yaml",
-                                 "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
-                                 "M1: !!opencv-matrix\n   rows: 2\n   cols: 3\n   dt: d\n   data: [1, 0, 0, 0, 1, 0]\n");
+  const auto p =
+      test::WriteFile(dir, "c.yaml",
+                      "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
+                      "M1: !!opencv-matrix\n   rows: 2\n   cols: 3\n   dt: d\n   data: [1, 0, 0, 0, 1, 0]\n");
   r = fw::LoadCalibration(p);
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(Contains(r.status().message(), "key 'M1' is 2x3, expected 3x3")) << r.status().message();
@@ -128,7 +129,9 @@ TEST(Calibration, RefusesNonRotationsAndBadShapes) {
 
 TEST(Capture, ManifestErrorsNameTheFrame) {
   const std::string dir = test::TempDir("manifest");
-  auto p = test::WriteFile(dir, "a.yaml", "frames:\n  - {left: a.png, right: b.png, role: pattern}\n  - {left: c.png, role: pattern}\n");
+  auto p = test::WriteFile(
+      dir, "a.yaml",
+      "frames:\n  - {left: a.png, right: b.png, role: pattern}\n  - {left: c.png, role: pattern}\n");
   auto r = fw::LoadCaptureManifest(p);
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(Contains(r.status().message(), "frames[1]")) << r.status().message();

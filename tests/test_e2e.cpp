@@ -2,18 +2,16 @@
 // target, its saved capture replays to the same result, and bad inputs are
 // refused with one line that names the file.
 #include <gtest/gtest.h>
-
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <regex>
-#include <vector>
-#include <algorithm>
-#include <sstream>
-
 #include <opencv2/imgcodecs.hpp>
+#include <regex>
+#include <sstream>
+#include <vector>
 
 #include "test_util.h"
 
@@ -75,8 +73,8 @@ class PlateScan : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = test::TempDir("e2e");
-    run_ = Cli("scan --sim " + kSrc + "/config/scenes/plate.yaml --out " + dir_ + "/scan --save-capture " + dir_ +
-               "/capture");
+    run_ = Cli("scan --sim " + kSrc + "/config/scenes/plate.yaml --out " + dir_ + "/scan --save-capture " +
+               dir_ + "/capture");
   }
   static std::string dir_;
   static CliRun run_;

@@ -46,7 +46,8 @@ struct Bench {
     for (int i = 0; i < 2; ++i) {
       patterns[i].Allocate(rig.projector.width, rig.projector.height);
       for (int y = 0; y < rig.projector.height; ++y)
-        for (int x = 0; x < rig.projector.width; ++x) patterns[i].view().at(x, y) = ((x / 16) % 2 == i) ? 255 : 0;
+        for (int x = 0; x < rig.projector.width; ++x)
+          patterns[i].view().at(x, y) = ((x / 16) % 2 == i) ? 255 : 0;
       views.push_back(patterns[i].view());
     }
     ASSERT_TRUE(head.projector().LoadPatterns(views).ok());
@@ -102,8 +103,8 @@ TEST(SimHead, ShowsWhatTheProjectorSelected) {
   const double dark = grab(hal::Illumination::kDark, 0);
   const double white = grab(hal::Illumination::kUniform, 0);
   const double half = grab(hal::Illumination::kPattern, 0);
-  EXPECT_LT(dark, 20);     // ambient only
-  EXPECT_GT(white, 120);   // lit plate
+  EXPECT_LT(dark, 20);    // ambient only
+  EXPECT_GT(white, 120);  // lit plate
   EXPECT_GT(half, dark + 0.3 * (white - dark));
   EXPECT_LT(half, dark + 0.7 * (white - dark));
   EXPECT_EQ(b.head.projector().Select(hal::Illumination::kPattern, 5).code(), Code::kOutOfRange);

@@ -24,8 +24,11 @@ TEST(Sawtooth, RampInverseAndHalvingPeriods) {
       EXPECT_EQ(ramp.at(x, 0) + inv.at(x, 0), 255);
       EXPECT_EQ(ramp.at(x, 3), ramp.at(x, 0));
       // Ramp rises within a period and wraps at its end.
-      if (x % period != 0) EXPECT_GE(ramp.at(x, 0), ramp.at(x - 1, 0));
-      if (x % period == 0 && x > 0) EXPECT_LT(ramp.at(x, 0), ramp.at(x - 1, 0));
+      if (x % period != 0) {
+        EXPECT_GE(ramp.at(x, 0), ramp.at(x - 1, 0));
+      } else if (x > 0) {
+        EXPECT_LT(ramp.at(x, 0), ramp.at(x - 1, 0));
+      }
     }
     // Full swing in every period.
     EXPECT_LE(ramp.at(0, 0), 255 / period + 1);

@@ -85,11 +85,15 @@ TEST(Rectify, FixedPointRemapWithinOneDnOfCvRemap) {
     cv::Mat mx, my;
     Maps(r, cam, &mx, &my);
     RemapTable table;
-    ASSERT_TRUE(table.Build({mx.ptr<float>(), mx.cols, mx.rows, mx.cols}, {my.ptr<float>(), my.cols, my.rows, my.cols},
-                            src.cols, src.rows).ok());
+    ASSERT_TRUE(table
+                    .Build({mx.ptr<float>(), mx.cols, mx.rows, mx.cols},
+                           {my.ptr<float>(), my.cols, my.rows, my.cols}, src.cols, src.rows)
+                    .ok());
     cv::Mat ours(src.size(), CV_8UC1);
-    ASSERT_TRUE(table.Apply({src.ptr<uchar>(), src.cols, src.rows, static_cast<int>(src.step)},
-                            {ours.ptr<uchar>(), ours.cols, ours.rows, static_cast<int>(ours.step)}).ok());
+    ASSERT_TRUE(table
+                    .Apply({src.ptr<uchar>(), src.cols, src.rows, static_cast<int>(src.step)},
+                           {ours.ptr<uchar>(), ours.cols, ours.rows, static_cast<int>(ours.step)})
+                    .ok());
     cv::Mat ref_float, ref_fixed, m1, m2;
     cv::remap(src, ref_float, mx, my, cv::INTER_LINEAR, cv::BORDER_CONSTANT, 0);
     cv::convertMaps(mx, my, m1, m2, CV_16SC2);
@@ -121,16 +125,18 @@ TEST(Rectify, RectifiedRowsAreEpipolarLines) {
   const Rig r = DefaultRig();
   cv::Mat mx[2], my[2];
   for (int cam = 0; cam < 2; ++cam) Maps(r, cam, &mx[cam], &my[cam]);
-  for (const Eigen::Vector3d p : {Eigen::Vector3d(10, -30, 600), Eigen::Vector3d(-80, 90, 650),
-                                  Eigen::Vector3d(60, 120, 540)}) {
+  for (const Eigen::Vector3d& p :
+       {Eigen::Vector3d(10, -30, 600), Eigen::Vector3d(-80, 90, 650), Eigen::Vector3d(60, 120, 540)}) {
     const Eigen::Vector3d pl = r.rect.R1 * p;
     const Eigen::Vector3d ul = r.rect.P1 * pl.homogeneous();
     const Eigen::Vector3d ur = r.rect.P2 * pl.homogeneous();
     EXPECT_NEAR(ul.y() / ul.z(), ur.y() / ur.z(), 1e-6);
     // And the rectification map of the left camera sends that pixel to where
     // the raw camera sees the point.
-    const int x = static_cast<int>(std::lround(ul.x() / ul.z())), y = static_cast<int>(std::lround(ul.y() / ul.z()));
-    const Eigen::Vector3d ray = r.rect.R1.transpose() * r.rect.P1.leftCols<3>().inverse() * Eigen::Vector3d(x, y, 1);
+    const int x = static_cast<int>(std::lround(ul.x() / ul.z())),
+              y = static_cast<int>(std::lround(ul.y() / ul.z()));
+    const Eigen::Vector3d ray =
+        r.rect.R1.transpose() * r.rect.P1.leftCols<3>().inverse() * Eigen::Vector3d(x, y, 1);
     const Eigen::Vector2d raw = r.calib.left.Project(ray);
     EXPECT_NEAR(mx[0].at<float>(y, x), raw.x(), 1e-3);
     EXPECT_NEAR(my[0].at<float>(y, x), raw.y(), 1e-3);

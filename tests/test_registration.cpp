@@ -82,7 +82,8 @@ TEST(Registration, RejectsAnOutlierAndReportsHeldOutErrors) {
 
 TEST(Registration, PointFileErrorsNameTheLine) {
   const std::string dir = test::TempDir("points");
-  auto p = test::WriteFile(dir, "a.csv", "x_cam,y_cam,z_cam,x_robot,y_robot,z_robot\n1,2,3,4,5,6\n1,2,3,4,5\n");
+  auto p =
+      test::WriteFile(dir, "a.csv", "x_cam,y_cam,z_cam,x_robot,y_robot,z_robot\n1,2,3,4,5,6\n1,2,3,4,5\n");
   auto r = fw::ReadPointPairs(p);
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(Contains(r.status().message(), p + ":3:")) << r.status().message();
@@ -94,13 +95,15 @@ TEST(Registration, PointFileErrorsNameTheLine) {
 
 TEST(Registration, DegeneratePointFilesNameTheLines) {
   const std::string dir = test::TempDir("degenerate");
-  auto p = test::WriteFile(dir, "dup.csv", "# duplicated\n0,0,600,1,2,3\n50,0,600,51,2,3\n0,40,610,1,42,13\n50,0,600,51,2,3\n");
+  auto p = test::WriteFile(
+      dir, "dup.csv", "# duplicated\n0,0,600,1,2,3\n50,0,600,51,2,3\n0,40,610,1,42,13\n50,0,600,51,2,3\n");
   auto pairs = fw::ReadPointPairs(p);
   ASSERT_TRUE(pairs.ok());
   auto r = fw::RegisterPoints(*pairs);
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(Contains(r.status().message(), "lines 3 and 5 are the same point")) << r.status().message();
-  p = test::WriteFile(dir, "line.csv", "0,0,600,0,0,0\n10,0,600,10,0,0\n20,0,600,20,0,0\n30,0,600,30,0,0\n40,0,600,40,0,0\n");
+  p = test::WriteFile(dir, "line.csv",
+                      "0,0,600,0,0,0\n10,0,600,10,0,0\n20,0,600,20,0,0\n30,0,600,30,0,0\n40,0,600,40,0,0\n");
   pairs = fw::ReadPointPairs(p);
   ASSERT_TRUE(pairs.ok());
   r = fw::RegisterPoints(*pairs);
@@ -112,18 +115,26 @@ TEST(Registration, DegeneratePointFilesNameTheLines) {
 TEST(HandEye, StationFileRefusesBadRotations) {
   const std::string dir = test::TempDir("stations");
   const std::string head = "board: {cols: 9, rows: 6, square_mm: 30}\nstations:\n";
-  const std::string ok = "  - {left: a.png, right: b.png, flange_position_mm: [1, 2, 3], flange_quaternion_wxyz: [1, 0, 0, 0]}\n";
-  auto p = test::WriteFile(dir, "a.yaml", head + ok + ok +
-      "  - {left: a.png, right: b.png, flange_position_mm: [1, 2, 3], flange_rotation: [1, 0, 0, 0, 1, 0, 0, 0.2, 1]}\n");
+  const std::string ok =
+      "  - {left: a.png, right: b.png, flange_position_mm: [1, 2, 3], flange_quaternion_wxyz: [1, 0, 0, "
+      "0]}\n";
+  auto p = test::WriteFile(dir, "a.yaml",
+                           head + ok + ok +
+                               "  - {left: a.png, right: b.png, flange_position_mm: [1, 2, 3], "
+                               "flange_rotation: [1, 0, 0, 0, 1, 0, 0, 0.2, 1]}\n");
   auto r = fw::LoadStations(p);
   ASSERT_FALSE(r.ok());
-  EXPECT_TRUE(Contains(r.status().message(), "stations[2].flange_rotation' is not a rotation matrix")) << r.status().message();
-  p = test::WriteFile(dir, "b.yaml", head + ok + ok +
-      "  - {left: a.png, right: b.png, flange_position_mm: [1, 2, 3], flange_quaternion_wxyz: [0.9, 0.1, 0, 0]}\n");
+  EXPECT_TRUE(Contains(r.status().message(), "stations[2].flange_rotation' is not a rotation matrix"))
+      << r.status().message();
+  p = test::WriteFile(dir, "b.yaml",
+                      head + ok + ok +
+                          "  - {left: a.png, right: b.png, flange_position_mm: [1, 2, 3], "
+                          "flange_quaternion_wxyz: [0.9, 0.1, 0, 0]}\n");
   r = fw::LoadStations(p);
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(Contains(r.status().message(), "not a unit quaternion")) << r.status().message();
-  p = test::WriteFile(dir, "c.yaml", head + ok + ok + "  - {left: a.png, right: b.png, flange_position_mm: [1, 2, 3]}\n");
+  p = test::WriteFile(dir, "c.yaml",
+                      head + ok + ok + "  - {left: a.png, right: b.png, flange_position_mm: [1, 2, 3]}\n");
   r = fw::LoadStations(p);
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(Contains(r.status().message(), "needs exactly one of")) << r.status().message();

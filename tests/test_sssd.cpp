@@ -17,7 +17,9 @@ constexpr int kW = 320, kH = 96;
 // A band-limited random texture per frame: sum of sinusoids along x, slowly
 // varying along y. Continuous in x, so any subpixel shift is exact.
 struct Texture {
-  struct Wave { double kx, ky, phase, amp; };
+  struct Wave {
+    double kx, ky, phase, amp;
+  };
   std::vector<std::vector<Wave>> frames;
   Texture(int n, unsigned seed, double min_period = 6, double max_period = 120) {
     std::mt19937 rng(seed);
@@ -25,8 +27,8 @@ struct Texture {
     frames.resize(n);
     for (auto& f : frames)
       for (int k = 0; k < 6; ++k)
-        f.push_back({2 * M_PI / (min_period + (max_period - min_period) * u(rng)), 2 * M_PI / (200 + 400 * u(rng)),
-                     2 * M_PI * u(rng), 0.5 + u(rng)});
+        f.push_back({2 * M_PI / (min_period + (max_period - min_period) * u(rng)),
+                     2 * M_PI / (200 + 400 * u(rng)), 2 * M_PI * u(rng), 0.5 + u(rng)});
   }
   double operator()(int t, double x, double y) const {
     double s = 0, a = 0;
@@ -52,13 +54,15 @@ struct Sequence {
     }
   }
   // left(x) = f(x), right(x) = gain * f(x + d) + offset
-  void Fill(const std::function<double(int, double, double)>& f, double d, double gain = 1, double offset = 0) {
+  void Fill(const std::function<double(int, double, double)>& f, double d, double gain = 1,
+            double offset = 0) {
     std::mt19937 rng(3);
     std::normal_distribution<double> noise(0, 1.0);
     for (int t = 0; t < n; ++t)
       for (int y = 0; y < kH; ++y)
         for (int x = 0; x < kW; ++x) {
-          left[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(f(t, x, y) + noise(rng)), 0L, 255L));
+          left[t][y * kW + x] =
+              static_cast<std::uint8_t>(std::clamp(std::lround(f(t, x, y) + noise(rng)), 0L, 255L));
           right[t][y * kW + x] = static_cast<std::uint8_t>(
               std::clamp(std::lround(gain * f(t, x + d, y) + offset + noise(rng)), 0L, 255L));
         }
@@ -186,7 +190,12 @@ TEST(Sssd, WorksForPhaseShiftAndBinaryStripePatterns) {
     }
     return 40 + 170 * acc / wsum;
   };
-  struct Case { const char* name; std::function<double(int, double, double)> f; int frames; double tol; };
+  struct Case {
+    const char* name;
+    std::function<double(int, double, double)> f;
+    int frames;
+    double tol;
+  };
   for (const Case& k : {Case{"phase shift", phase, 12, 0.05}, Case{"binary stripes", stripes, 10, 0.2}}) {
     Sequence s(k.frames);
     s.Fill(k.f, 23.3);
@@ -207,7 +216,7 @@ TEST(Sssd, RejectsUnlitAndSaturatedPixels) {
   Sequence s(8);
   s.Fill(
       [&](int t, double x, double y) {
-        if (x >= 150 && x < 190) return 60.0;                                 // shadow: no temporal swing
+        if (x >= 150 && x < 190) return 60.0;                               // shadow: no temporal swing
         if (x >= 230 && x < 260) return t % 3 == 0 ? 255.0 : tex(t, x, y);  // clipped highlights
         return tex(t, x, y);
       },

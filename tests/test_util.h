@@ -22,6 +22,8 @@ inline std::string WriteFile(const std::string& dir, const std::string& name, co
   return path;
 }
 
-inline bool Contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+inline bool Contains(const std::string& s, const std::string& part) {
+  return s.find(part) != std::string::npos;
+}
 
 }  // namespace seamhead::test

@@ -13,15 +13,15 @@ namespace seamhead {
 
 enum class Code {
   kOk = 0,
-  kInvalidArgument,    // the caller gave something malformed (file, key, size)
-  kNotFound,           // a file or key does not exist
-  kOutOfRange,         // a value outside its documented range
-  kFailedPrecondition, // called in the wrong state (not configured, not started)
-  kUnavailable,        // device not there / not answering
-  kDeadlineExceeded,   // a frame or reply did not arrive in time
-  kResourceExhausted,  // a fixed capacity is too small for the request
-  kDataLoss,           // a frame or file arrived damaged
-  kInternal,           // a bug: an invariant did not hold
+  kInvalidArgument,     // the caller gave something malformed (file, key, size)
+  kNotFound,            // a file or key does not exist
+  kOutOfRange,          // a value outside its documented range
+  kFailedPrecondition,  // called in the wrong state (not configured, not started)
+  kUnavailable,         // device not there / not answering
+  kDeadlineExceeded,    // a frame or reply did not arrive in time
+  kResourceExhausted,   // a fixed capacity is too small for the request
+  kDataLoss,            // a frame or file arrived damaged
+  kInternal,            // a bug: an invariant did not hold
 };
 
 const char* CodeName(Code code);
@@ -73,10 +73,10 @@ class [[nodiscard]] Result {
 #define SH_CONCAT(a, b) SH_CONCAT_INNER(a, b)
 
 // Returns the Status from the enclosing function if `expr` is not ok.
-#define SH_TRY(expr)                              \
-  do {                                            \
-    ::seamhead::Status sh_status_ = (expr);       \
-    if (!sh_status_.ok()) return sh_status_;      \
+#define SH_TRY(expr)                         \
+  do {                                       \
+    ::seamhead::Status sh_status_ = (expr);  \
+    if (!sh_status_.ok()) return sh_status_; \
   } while (0)
 
 // Declares `lhs` from a Result expression, or returns its Status.

@@ -46,8 +46,12 @@ Status ReplayProjector::DoSelect(hal::Illumination what, int) {
   return Status::Ok();
 }
 
-int ReplayCamera::DoWidth() const { return head_.width_; }
-int ReplayCamera::DoHeight() const { return head_.height_; }
+int ReplayCamera::DoWidth() const {
+  return head_.width_;
+}
+int ReplayCamera::DoHeight() const {
+  return head_.height_;
+}
 
 Status ReplayCamera::DoStart() {
   head_.next_ = 0;

@@ -21,6 +21,7 @@ class ReplayHead;
 class ReplayTrigger final : public hal::DigitalOut {
  public:
   explicit ReplayTrigger(ReplayHead& h) : head_(h) {}
+
  private:
   Status DoSetState(bool active) override;
   ReplayHead& head_;
@@ -30,6 +31,7 @@ class ReplayTrigger final : public hal::DigitalOut {
 class ReplayProjector final : public hal::Projector {
  public:
   explicit ReplayProjector(ReplayHead& h) : head_(h) {}
+
  private:
   int DoWidth() const override { return 0; }  // no pattern memory to load
   int DoHeight() const override { return 0; }
@@ -41,6 +43,7 @@ class ReplayProjector final : public hal::Projector {
 class ReplayCamera final : public hal::StereoCamera {
  public:
   explicit ReplayCamera(ReplayHead& h) : head_(h) {}
+
  private:
   int DoWidth() const override;
   int DoHeight() const override;
@@ -72,8 +75,8 @@ class ReplayHead {
   int width_ = 0, height_ = 0, count_ = 0;
   std::array<hal::Illumination, limits::kMaxFramesPerScan> roles_{};
   std::unique_ptr<Image<std::uint8_t>[]> frames_;
-  int next_ = 0;        // next frame to expose
-  int exposed_ = -1;    // frame waiting to be retrieved
+  int next_ = 0;      // next frame to expose
+  int exposed_ = -1;  // frame waiting to be retrieved
   hal::Illumination selected_ = hal::Illumination::kDark;
   Status pending_error_;
 };

@@ -10,8 +10,8 @@ namespace {
 // local normal.
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-double HitPlane(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& size,
-                double t_min, Eigen::Vector3d* n) {
+double HitPlane(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& size, double t_min,
+                Eigen::Vector3d* n) {
   if (std::abs(d.z()) < 1e-12) return kInf;
   const double t = -o.z() / d.z();
   if (t <= t_min) return kInf;
@@ -22,8 +22,8 @@ double HitPlane(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen:
   return t;
 }
 
-double HitBox(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& size,
-              double t_min, Eigen::Vector3d* n) {
+double HitBox(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::Vector3d& size, double t_min,
+              Eigen::Vector3d* n) {
   double t0 = -kInf, t1 = kInf;
   int axis0 = -1, axis1 = -1;
   for (int a = 0; a < 3; ++a) {
@@ -34,13 +34,22 @@ double HitBox(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Eigen::V
     }
     double ta = (-h - o[a]) / d[a], tb = (h - o[a]) / d[a];
     if (ta > tb) std::swap(ta, tb);
-    if (ta > t0) { t0 = ta; axis0 = a; }
-    if (tb < t1) { t1 = tb; axis1 = a; }
+    if (ta > t0) {
+      t0 = ta;
+      axis0 = a;
+    }
+    if (tb < t1) {
+      t1 = tb;
+      axis1 = a;
+    }
     if (t0 > t1) return kInf;
   }
   double t = t0;
   int axis = axis0;
-  if (t <= t_min) { t = t1; axis = axis1; }
+  if (t <= t_min) {
+    t = t1;
+    axis = axis1;
+  }
   if (t <= t_min || axis < 0) return kInf;
   *n = Eigen::Vector3d::Zero();
   (*n)[axis] = 1.0;
@@ -100,8 +109,8 @@ Status Scene::Add(const Primitive& p) {
   return Status::Ok();
 }
 
-bool Scene::Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double t_min,
-                      double t_max, Hit* hit) const {
+bool Scene::Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double t_min, double t_max,
+                      Hit* hit) const {
   double best = t_max;
   bool found = false;
   for (int i = 0; i < count_; ++i) {
@@ -110,8 +119,12 @@ bool Scene::Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
     Eigen::Vector3d n_local;
     double t = kInf;
     switch (objects_[i].type) {
-      case Primitive::Type::kPlane: t = HitPlane(o, d, objects_[i].size, t_min, &n_local); break;
-      case Primitive::Type::kBox: t = HitBox(o, d, objects_[i].size, t_min, &n_local); break;
+      case Primitive::Type::kPlane:
+        t = HitPlane(o, d, objects_[i].size, t_min, &n_local);
+        break;
+      case Primitive::Type::kBox:
+        t = HitBox(o, d, objects_[i].size, t_min, &n_local);
+        break;
       case Primitive::Type::kCylinder:
         t = HitCylinder(o, d, objects_[i].size, t_min, &n_local);
         break;

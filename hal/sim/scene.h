@@ -2,11 +2,10 @@
 // infinite), boxes and cylinders in the robot base frame, mm.
 #pragma once
 
-#include <array>
-#include <string>
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
+#include <string>
 
 #include "algo/core/status.h"
 #include "config/limits.h"
@@ -40,8 +39,8 @@ struct Primitive {
 };
 
 struct Hit {
-  double t = 0;              // ray parameter (ray direction is unit: mm)
-  Eigen::Vector3d normal;    // unit, robot frame, facing the ray origin
+  double t = 0;            // ray parameter (ray direction is unit: mm)
+  Eigen::Vector3d normal;  // unit, robot frame, facing the ray origin
   int object = -1;
   Eigen::Vector3d local = Eigen::Vector3d::Zero();  // hit point in the primitive's frame
 };
@@ -52,8 +51,8 @@ class Scene {
   int size() const { return count_; }
   const Primitive& object(int i) const { return objects_[i]; }
   // Nearest hit with t in (t_min, t_max); dir must be unit length.
-  bool Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double t_min,
-                 double t_max, Hit* hit) const;
+  bool Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double t_min, double t_max,
+                 Hit* hit) const;
 
  private:
   std::array<Primitive, limits::kMaxSceneObjects> objects_;

@@ -55,8 +55,12 @@ Status SimTrigger::DoSetState(bool active) {
   return Status::Ok();
 }
 
-int SimProjector::DoWidth() const { return head_.rig_.projector.width; }
-int SimProjector::DoHeight() const { return head_.rig_.projector.height; }
+int SimProjector::DoWidth() const {
+  return head_.rig_.projector.width;
+}
+int SimProjector::DoHeight() const {
+  return head_.rig_.projector.height;
+}
 
 Status SimProjector::DoLoadPatterns(std::span<const Gray8> patterns) {
   if (!head_.configured_) return Status::Error(Code::kFailedPrecondition, "sim projector: not configured");
@@ -95,8 +99,12 @@ Status SimProjector::DoSelect(hal::Illumination what, int index) {
   return Status::Ok();
 }
 
-int SimCamera::DoWidth() const { return head_.rig_.left.width; }
-int SimCamera::DoHeight() const { return head_.rig_.left.height; }
+int SimCamera::DoWidth() const {
+  return head_.rig_.left.width;
+}
+int SimCamera::DoHeight() const {
+  return head_.rig_.left.height;
+}
 
 Status SimCamera::DoStart() {
   if (!head_.configured_) return Status::Error(Code::kFailedPrecondition, "sim camera: not configured");
@@ -127,8 +135,8 @@ Result<hal::FrameInfo> SimCamera::DoRetrieve(MutableGray8 left, MutableGray8 rig
 
 Status SimHead::Configure(const RigConfig& rig, const Scene& scene) {
   if (rig.left.width != rig.right.width || rig.left.height != rig.right.height)
-    return Status::Error(Code::kInvalidArgument, "sim rig: left %dx%d and right %dx%d differ",
-                         rig.left.width, rig.left.height, rig.right.width, rig.right.height);
+    return Status::Error(Code::kInvalidArgument, "sim rig: left %dx%d and right %dx%d differ", rig.left.width,
+                         rig.left.height, rig.right.width, rig.right.height);
   if (rig.left.width <= 0 || rig.left.width > limits::kMaxImageWidth || rig.left.height <= 0 ||
       rig.left.height > limits::kMaxImageHeight)
     return Status::Error(Code::kOutOfRange, "sim rig: camera size %dx%d", rig.left.width, rig.left.height);
@@ -148,13 +156,15 @@ Status SimHead::Configure(const RigConfig& rig, const Scene& scene) {
     const std::size_t n = static_cast<std::size_t>(w) * h;
     if (!g.px || g.depth.width() != w || g.depth.height() != h) g.px = std::make_unique<PixelGeom[]>(n);
     g.depth.Allocate(w, h);
-    const bool same = g.rays && g.model.fx == m.fx && g.model.fy == m.fy && g.model.cx == m.cx && g.model.cy == m.cy &&
-                      g.model.k1 == m.k1 && g.model.k2 == m.k2 && g.model.p1 == m.p1 && g.model.p2 == m.p2 &&
-                      g.model.k3 == m.k3 && g.model.width == m.width && g.model.height == m.height;
+    const bool same = g.rays && g.model.fx == m.fx && g.model.fy == m.fy && g.model.cx == m.cx &&
+                      g.model.cy == m.cy && g.model.k1 == m.k1 && g.model.k2 == m.k2 && g.model.p1 == m.p1 &&
+                      g.model.p2 == m.p2 && g.model.k3 == m.k3 && g.model.width == m.width &&
+                      g.model.height == m.height;
     if (!same) {  // undistorting every pixel is the slow part: do it once per camera model
       g.rays = std::make_unique<Eigen::Vector3f[]>(n);
       for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) g.rays[static_cast<std::size_t>(y) * w + x] = m.Ray({double(x), double(y)}).cast<float>();
+        for (int x = 0; x < w; ++x)
+          g.rays[static_cast<std::size_t>(y) * w + x] = m.Ray({double(x), double(y)}).cast<float>();
       g.model = m;
     }
     TraceCamera(c);
@@ -223,8 +233,10 @@ void SimHead::TraceCamera(int cam) {
         // Printed texture: average the albedo over 4x4 sub-pixel rays, as the
         // pixel integrates light over its area.
         const std::size_t i = static_cast<std::size_t>(y) * m.width + x;
-        const Eigen::Vector3d rx = (x + 1 < m.width ? geom_[cam].rays[i + 1] : geom_[cam].rays[i]).cast<double>() - ray;
-        const Eigen::Vector3d ry = (y + 1 < m.height ? geom_[cam].rays[i + m.width] : geom_[cam].rays[i]).cast<double>() - ray;
+        const Eigen::Vector3d rx =
+            (x + 1 < m.width ? geom_[cam].rays[i + 1] : geom_[cam].rays[i]).cast<double>() - ray;
+        const Eigen::Vector3d ry =
+            (y + 1 < m.height ? geom_[cam].rays[i + m.width] : geom_[cam].rays[i]).cast<double>() - ray;
         const Eigen::Isometry3d inv = scene_.object(hit.object).pose.inverse();
         double sum = 0;
         for (int sy = 0; sy < 4; ++sy)

@@ -82,8 +82,8 @@ class SimHead {
   struct Truth {
     bool hit = false;
     Eigen::Vector3d point_left = Eigen::Vector3d::Zero();  // mm, left camera frame
-    bool lit = false;            // projector light reaches the point
-    bool seen_by_right = false;  // inside the right image and not occluded
+    bool lit = false;                                      // projector light reaches the point
+    bool seen_by_right = false;                            // inside the right image and not occluded
   };
   // Ground truth along a ray from the left camera centre (left camera frame).
   Truth TraceLeftRay(const Eigen::Vector3d& dir_left) const;
@@ -100,9 +100,9 @@ class SimHead {
   static constexpr int kQueueDepth = 4;
 
   struct PixelGeom {
-    float u, v;     // projector pixel the surface point maps to (u < 0: not lit)
-    float k_proj;   // radiance per unit projector radiance
-    float k_amb;    // radiance from ambient light
+    float u, v;    // projector pixel the surface point maps to (u < 0: not lit)
+    float k_proj;  // radiance per unit projector radiance
+    float k_amb;   // radiance from ambient light
   };
   struct CameraGeom {
     std::unique_ptr<PixelGeom[]> px;
@@ -116,8 +116,8 @@ class SimHead {
   };
 
   void TraceCamera(int cam);
-  bool Lit(const Eigen::Vector3d& p_robot, const Eigen::Vector3d& n, double* cos_i,
-           double* dist, Eigen::Vector2d* uv) const;
+  bool Lit(const Eigen::Vector3d& p_robot, const Eigen::Vector3d& n, double* cos_i, double* dist,
+           Eigen::Vector2d* uv) const;
   void Expose();
   void Render(int cam, std::uint32_t seq, MutableGray8 out);
   static void RenderTask(void* self, int cam);

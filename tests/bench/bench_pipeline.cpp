@@ -7,11 +7,10 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <vector>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <vector>
 
 #include "firmware/config_files.h"
 #include "firmware/sim_system.h"
@@ -33,7 +32,9 @@ double MedianMs(int reps, F&& f) {
   return t[t.size() / 2];
 }
 
-cv::Mat AsMat(Gray8 g) { return cv::Mat(g.height, g.width, CV_8UC1, const_cast<std::uint8_t*>(g.data), g.stride); }
+cv::Mat AsMat(Gray8 g) {
+  return cv::Mat(g.height, g.width, CV_8UC1, const_cast<std::uint8_t*>(g.data), g.stride);
+}
 
 }  // namespace
 
@@ -60,8 +61,8 @@ int main(int argc, char** argv) {
   }
   fw::ScanEngine& e = sys.engine();
   const int w = e.calibration().width, h = e.calibration().height;
-  std::printf("seamhead benchmark: %dx%d, %d pattern pairs, %d repetitions (median), OpenCV %s, %d threads\n", w, h,
-              e.plan().patterns(), reps, CV_VERSION, cv::getNumThreads());
+  std::printf("seamhead benchmark: %dx%d, %d pattern pairs, %d repetitions (median), OpenCV %s, %d threads\n",
+              w, h, e.plan().patterns(), reps, CV_VERSION, cv::getNumThreads());
 
   // --- Rectification: the same float maps for both.
   cv::Mat mx(h, w, CV_32FC1), my(h, w, CV_32FC1), m1, m2;
@@ -115,24 +116,32 @@ int main(int argc, char** argv) {
   const double t_bm1 = MedianMs(reps, [&] { bm->compute(L, Rs, dbm); });
   cv::setNumThreads(threads);
   const double t_bm = MedianMs(reps, [&] { bm->compute(L, Rs, dbm); });
-  auto sgbm = cv::StereoSGBM::create(0, 128, 5, 8 * 25, 32 * 25, 1, 0, 10, 100, 2, cv::StereoSGBM::MODE_SGBM_3WAY);
+  auto sgbm =
+      cv::StereoSGBM::create(0, 128, 5, 8 * 25, 32 * 25, 1, 0, 10, 100, 2, cv::StereoSGBM::MODE_SGBM_3WAY);
   const double t_sgbm = MedianMs(std::max(1, reps / 2), [&] { sgbm->compute(L, Rs, dsgbm); });
 
   std::printf("\n%-44s %10s %10s\n", "stage", "ms", "ratio");
   std::printf("%-44s %10.2f %10s\n", "rectify: seamhead fixed-point LUT (1 thread)", t_ours_remap, "1.00");
-  std::printf("%-44s %10.2f %10.2f\n", "rectify: cv::remap CV_16SC2 (1 thread)", t_cv_remap1, t_cv_remap1 / t_ours_remap);
-  std::printf("%-44s %10.2f %10.2f\n", "rectify: cv::remap CV_16SC2 (all threads)", t_cv_remap, t_cv_remap / t_ours_remap);
+  std::printf("%-44s %10.2f %10.2f\n", "rectify: cv::remap CV_16SC2 (1 thread)", t_cv_remap1,
+              t_cv_remap1 / t_ours_remap);
+  std::printf("%-44s %10.2f %10.2f\n", "rectify: cv::remap CV_16SC2 (all threads)", t_cv_remap,
+              t_cv_remap / t_ours_remap);
   std::printf("%-44s %10.2f %10s\n", "match: seamhead SSSD, 8 pairs, 5x5 (1 thread)", t_sssd, "1.00");
-  std::printf("%-44s %10.2f %10.2f\n", "match: seamhead SSSD, 8 pairs, 5x5 (all)", t_sssd_mt, t_sssd / t_sssd_mt);
+  std::printf("%-44s %10.2f %10.2f\n", "match: seamhead SSSD, 8 pairs, 5x5 (all)", t_sssd_mt,
+              t_sssd / t_sssd_mt);
   std::printf("%-44s %10.2f %10.2f\n", "match: cv::StereoBM 15x15, 1 pair (1 thread)", t_bm1, t_bm1 / t_sssd);
   std::printf("%-44s %10.2f %10.2f\n", "match: cv::StereoBM 15x15, 1 pair (all)", t_bm, t_bm / t_sssd_mt);
-  std::printf("%-44s %10.2f %10.2f\n", "match: cv::StereoSGBM 3-way, 1 pair (all)", t_sgbm, t_sgbm / t_sssd_mt);
-  std::printf("\nratio = OpenCV time / seamhead time at the same thread count (above 1: seamhead is faster);\n"
-              "the SSSD (all) row gives its own speed-up over 1 thread. The SSSD disparity search spans %d..%d.\n",
-              mc.min_disparity, mc.min_disparity + mc.num_disparities - 1);
-  std::printf("full scan stages (ms): capture(sim render) %.1f, rectify %.1f (%d frames x 2), match %.1f, filter %.1f, "
-              "triangulate %.1f\n",
-              report.ms.capture, report.ms.rectify, e.plan().count, report.ms.match, report.ms.filter,
-              report.ms.triangulate);
+  std::printf("%-44s %10.2f %10.2f\n", "match: cv::StereoSGBM 3-way, 1 pair (all)", t_sgbm,
+              t_sgbm / t_sssd_mt);
+  std::printf(
+      "\nratio = OpenCV time / seamhead time at the same thread count (above 1: seamhead is faster);\n"
+      "the SSSD (all) row gives its own speed-up over 1 thread. The SSSD disparity search spans %d..%d.\n",
+      mc.min_disparity, mc.min_disparity + mc.num_disparities - 1);
+  std::printf(
+      "full scan stages (ms): capture(sim render) %.1f, rectify %.1f (%d frames x 2), match %.1f, filter "
+      "%.1f, "
+      "triangulate %.1f\n",
+      report.ms.capture, report.ms.rectify, e.plan().count, report.ms.match, report.ms.filter,
+      report.ms.triangulate);
   return 0;
 }
