@@ -24,46 +24,67 @@ namespace {
 constexpr float kNormScale = 64.0f;  // normalized intensity unit: 1 deviation = 64
 constexpr std::int32_t kInfCost = INT32_MAX;
 
-// c[i] = sum_p a[2p] * r[p][2i] + a[2p+1] * r[p][2i+1], i in [0, n), n % 16 == 0.
-using CorrelateFn = void (*)(const std::int16_t* a, const std::int16_t* const* r, int pairs, int n,
-                             std::int32_t* c);
+// Vertical window update of one pixel's correlations, for i in [0, n), n % 16 == 0:
+//   c[i] += sum_p a[2p] r[p][2i] + a[2p+1] r[p][2i+1]            (row entering the window)
+//         - sum_p s[2p] q[p][2i] + s[2p+1] q[p][2i+1]            (row leaving it; s may be null)
+// The leaving row is recomputed rather than stored: cheaper than streaming a
+// ring of (2r+1) rows of W x D correlations through the cache.
+using UpdateFn = void (*)(const std::int16_t* a, const std::int16_t* const* r, const std::int16_t* s,
+                          const std::int16_t* const* q, int pairs, int n, std::int32_t* c);
 
-[[maybe_unused]] void CorrelateScalar(const std::int16_t* a, const std::int16_t* const* r, int pairs, int n, std::int32_t* c) {
-  for (int i = 0; i < n; ++i) c[i] = 0;
+[[maybe_unused]] void UpdateScalar(const std::int16_t* a, const std::int16_t* const* r, const std::int16_t* s,
+                                   const std::int16_t* const* q, int pairs, int n, std::int32_t* c) {
   for (int p = 0; p < pairs; ++p) {
     const std::int32_t a0 = a[2 * p], a1 = a[2 * p + 1];
     const std::int16_t* rp = r[p];
     for (int i = 0; i < n; ++i) c[i] += a0 * rp[2 * i] + a1 * rp[2 * i + 1];
+    if (!s) continue;
+    const std::int32_t s0 = s[2 * p], s1 = s[2 * p + 1];
+    const std::int16_t* qp = q[p];
+    for (int i = 0; i < n; ++i) c[i] -= s0 * qp[2 * i] + s1 * qp[2 * i + 1];
   }
 }
 
 #if defined(__x86_64__)
-void CorrelateSse2(const std::int16_t* a, const std::int16_t* const* r, int pairs, int n, std::int32_t* c) {
+void UpdateSse2(const std::int16_t* a, const std::int16_t* const* r, const std::int16_t* s,
+                const std::int16_t* const* q, int pairs, int n, std::int32_t* c) {
   for (int i = 0; i < n; i += 4) {
-    __m128i acc = _mm_setzero_si128();
+    __m128i acc = _mm_loadu_si128(reinterpret_cast<const __m128i*>(c + i));
     for (int p = 0; p < pairs; ++p) {
       std::int32_t pair;
       std::memcpy(&pair, a + 2 * p, sizeof pair);
-      const __m128i rv = _mm_loadu_si128(reinterpret_cast<const __m128i*>(r[p] + 2 * i));
-      acc = _mm_add_epi32(acc, _mm_madd_epi16(_mm_set1_epi32(pair), rv));
+      acc = _mm_add_epi32(acc, _mm_madd_epi16(_mm_set1_epi32(pair),
+                                              _mm_loadu_si128(reinterpret_cast<const __m128i*>(r[p] + 2 * i))));
+      if (!s) continue;
+      std::memcpy(&pair, s + 2 * p, sizeof pair);
+      acc = _mm_sub_epi32(acc, _mm_madd_epi16(_mm_set1_epi32(pair),
+                                              _mm_loadu_si128(reinterpret_cast<const __m128i*>(q[p] + 2 * i))));
     }
     _mm_storeu_si128(reinterpret_cast<__m128i*>(c + i), acc);
   }
 }
 
-__attribute__((target("avx2"))) void CorrelateAvx2(const std::int16_t* a, const std::int16_t* const* r,
-                                                   int pairs, int n, std::int32_t* c) {
+__attribute__((target("avx2"))) void UpdateAvx2(const std::int16_t* a, const std::int16_t* const* r,
+                                                const std::int16_t* s, const std::int16_t* const* q, int pairs,
+                                                int n, std::int32_t* c) {
   for (int i = 0; i < n; i += 16) {
-    __m256i acc0 = _mm256_setzero_si256(), acc1 = _mm256_setzero_si256();
+    __m256i acc0 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(c + i));
+    __m256i acc1 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(c + i + 8));
     for (int p = 0; p < pairs; ++p) {
       std::int32_t pair;
       std::memcpy(&pair, a + 2 * p, sizeof pair);
-      const __m256i av = _mm256_set1_epi32(pair);
+      __m256i v = _mm256_set1_epi32(pair);
       const std::int16_t* rp = r[p] + 2 * i;
-      acc0 = _mm256_add_epi32(
-          acc0, _mm256_madd_epi16(av, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rp))));
-      acc1 = _mm256_add_epi32(
-          acc1, _mm256_madd_epi16(av, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rp + 16))));
+      acc0 = _mm256_add_epi32(acc0, _mm256_madd_epi16(v, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rp))));
+      acc1 = _mm256_add_epi32(acc1,
+                              _mm256_madd_epi16(v, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(rp + 16))));
+      if (!s) continue;
+      std::memcpy(&pair, s + 2 * p, sizeof pair);
+      v = _mm256_set1_epi32(pair);
+      const std::int16_t* qp = q[p] + 2 * i;
+      acc0 = _mm256_sub_epi32(acc0, _mm256_madd_epi16(v, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(qp))));
+      acc1 = _mm256_sub_epi32(acc1,
+                              _mm256_madd_epi16(v, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(qp + 16))));
     }
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(c + i), acc0);
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(c + i + 8), acc1);
@@ -71,17 +92,17 @@ __attribute__((target("avx2"))) void CorrelateAvx2(const std::int16_t* a, const 
 }
 #endif
 
-CorrelateFn PickCorrelate() {
+UpdateFn PickUpdate() {
 #if defined(__x86_64__)
   __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx2")) return CorrelateAvx2;
-  return CorrelateSse2;
+  if (__builtin_cpu_supports("avx2")) return UpdateAvx2;
+  return UpdateSse2;
 #else
-  return CorrelateScalar;
+  return UpdateScalar;
 #endif
 }
 
-const CorrelateFn kCorrelate = PickCorrelate();
+const UpdateFn kUpdate = PickUpdate();
 
 SH_CLONES void RowStats(const std::uint8_t* __restrict v, std::int32_t* __restrict sum,
                         std::int32_t* __restrict sum2, std::int32_t* __restrict lo,
@@ -203,7 +224,7 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
     rowbuf_[cam] = std::make_unique<std::int32_t[]>(4 * static_cast<std::size_t>(width));
   }
   erw_rev_ = std::make_unique<std::int32_t[]>(px);
-  const int rows = 2 * c.window_radius + 1;
+  zeros_ = std::make_unique<std::int16_t[]>(2 * max_pairs);
   const int out_rows = std::max(1, height - 2 * c.window_radius);
   band_count_ = std::min(bands, out_rows);
   bands_ = std::make_unique<Band[]>(band_count_);
@@ -211,7 +232,6 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
     Band& band = bands_[b];
     band.y0 = c.window_radius + out_rows * b / band_count_;
     band.y1 = c.window_radius + out_rows * (b + 1) / band_count_;
-    band.ring = std::make_unique<std::int32_t[]>(static_cast<std::size_t>(rows) * width * nd_pad_);
     band.colsum = std::make_unique<std::int32_t[]>(static_cast<std::size_t>(width) * nd_pad_);
     band.acc = std::make_unique<std::int32_t[]>(nd_pad_);
     band.cost = std::make_unique<std::int32_t[]>(nd_pad_);
@@ -333,21 +353,25 @@ void SssdMatcher::Normalize(int cam) {
   }
 }
 
-// Per-pixel correlation sum_t nL(x,y,t) * nR(x-d,y,t) for every x and d of row y.
-void SssdMatcher::CorrelateRow(int y, std::int32_t* out) const {
+// Adds the per-pixel correlations sum_t nL(x,y,t) * nR(x-d,y,t) of row
+// y_add to the vertical window sums, and subtracts those of row y_sub (< 0: none).
+void SssdMatcher::UpdateColumns(int y_add, int y_sub, std::int32_t* colsum) const {
   const int w = width_, fp = 2 * pairs_;
-  const std::uint8_t* fl = flag_[0].get() + static_cast<std::size_t>(y) * w;
-  const std::int16_t* rows[limits::kMaxPatternFrames / 2 + 1];
+  const std::uint8_t* fa = flag_[0].get() + static_cast<std::size_t>(y_add) * w;
+  const std::uint8_t* fs = y_sub >= 0 ? flag_[0].get() + static_cast<std::size_t>(y_sub) * w : nullptr;
+  const std::int16_t* ra[limits::kMaxPatternFrames / 2 + 1];
+  const std::int16_t* rs[limits::kMaxPatternFrames / 2 + 1];
   for (int x = 0; x < w; ++x) {
-    std::int32_t* c = out + static_cast<std::size_t>(x) * nd_pad_;
-    if (fl[x] != 0) {
-      std::memset(c, 0, sizeof(std::int32_t) * nd_pad_);
-      continue;
-    }
+    const bool add = fa[x] == 0, sub = fs && fs[x] == 0;
+    if (!add && !sub) continue;  // invalid pixels carry zeros
     const int base = margin_ + (w - 1 - x) + config_.min_disparity;
-    for (int p = 0; p < pairs_; ++p)
-      rows[p] = &nr_[((static_cast<std::size_t>(p) * height_ + y) * rrow_ + base) * 2];
-    kCorrelate(&nl_[(static_cast<std::size_t>(y) * w + x) * fp], rows, pairs_, nd_pad_, c);
+    const std::int16_t* a = add ? &nl_[(static_cast<std::size_t>(y_add) * w + x) * fp] : zeros_.get();
+    const std::int16_t* s = sub ? &nl_[(static_cast<std::size_t>(y_sub) * w + x) * fp] : nullptr;
+    for (int p = 0; p < pairs_; ++p) {
+      ra[p] = &nr_[((static_cast<std::size_t>(p) * height_ + y_add) * rrow_ + base) * 2];
+      if (sub) rs[p] = &nr_[((static_cast<std::size_t>(p) * height_ + y_sub) * rrow_ + base) * 2];
+    }
+    kUpdate(a, ra, s, rs, pairs_, nd_pad_, colsum + static_cast<std::size_t>(x) * nd_pad_);
   }
 }
 
@@ -368,13 +392,8 @@ void SssdMatcher::MatchBand(Band& band) {
   const int first_in = band.y0 - r;
   for (int yin = first_in; yin < band.y1 + r && yin < h; ++yin) {
     const int count = yin - first_in;
-    std::int32_t* slot = band.ring.get() + static_cast<std::size_t>(count % rows) * row_elems;
-    if (count >= rows) {
-      // Replace the row leaving the window with the one entering it.
-      Sub(colsum, slot, row_elems);
-    }
-    CorrelateRow(yin, slot);
-    Add(colsum, slot, row_elems);
+    // The row entering the window replaces the one leaving it.
+    UpdateColumns(yin, count >= rows ? yin - rows : -1, colsum);
     if (count < 2 * r) continue;
     const int y = yin - r;  // output row: window rows y-r .. y+r are summed
 

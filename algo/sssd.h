@@ -77,14 +77,14 @@ class SssdMatcher {
  private:
   struct Band {
     int y0 = 0, y1 = 0;  // output rows [y0, y1)
-    std::unique_ptr<std::int32_t[]> ring, colsum, acc, cost;
+    std::unique_ptr<std::int32_t[]> colsum, acc, cost;
     std::unique_ptr<std::int32_t[]> rbest, rdisp, ldisp;  // right arrays are reversed (k = W-1-x)
     MatchStats stats;
   };
   static void NormalizeTask(void* self, int camera);
   static void BandTask(void* self, int band);
   void Normalize(int camera);
-  void CorrelateRow(int y, std::int32_t* out) const;
+  void UpdateColumns(int y_add, int y_sub, std::int32_t* colsum) const;
   void MatchBand(Band& band);
 
   SssdConfig config_;
@@ -95,7 +95,7 @@ class SssdMatcher {
   ImageView<float> out_;
   // Left: [y][x][t] interleaved (frames padded to even). Right: [pair][y][k][2]
   // with reversed rows, two frames interleaved per element pair.
-  std::unique_ptr<std::int16_t[]> nl_, nr_;
+  std::unique_ptr<std::int16_t[]> nl_, nr_, zeros_;
   std::unique_ptr<std::int32_t[]> energy_[2], energy_w_[2], erw_rev_;
   std::unique_ptr<std::uint8_t[]> flag_[2];
   std::unique_ptr<float[]> var_[2], mean_[2], tmpf_[2];
