@@ -222,6 +222,7 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
     tmpf_[cam] = std::make_unique<float[]>(px);
     tmpi_[cam] = std::make_unique<std::int32_t[]>(px);
     rowbuf_[cam] = std::make_unique<std::int32_t[]>(4 * static_cast<std::size_t>(width));
+    rowf_[cam] = std::make_unique<float[]>(width);
   }
   erw_rev_ = std::make_unique<std::int32_t[]>(px);
   zeros_ = std::make_unique<std::int16_t[]>(2 * max_pairs);
@@ -307,17 +308,24 @@ void SssdMatcher::Normalize(int cam) {
         hc[row + x] = c;
       }
     }
+    float* vs = rowf_[cam].get();
+    std::int32_t* vc = rowbuf_[cam].get();  // pass 1 is done with it
     for (int y = 0; y < h; ++y) {
       const std::size_t row = static_cast<std::size_t>(y) * w;
       for (int x = 0; x < w; ++x) {
-        float s = 0;
-        int c = 0;
-        for (int yy = std::max(0, y - k); yy <= std::min(h - 1, y + k); ++yy) {
-          s += hs[static_cast<std::size_t>(yy) * w + x];
-          c += hc[static_cast<std::size_t>(yy) * w + x];
-        }
-        var[row + x] = flags[row + x] == 0 && c > 0 ? s / c : 0.0f;
+        vs[x] = 0;
+        vc[x] = 0;
       }
+      for (int yy = std::max(0, y - k); yy <= std::min(h - 1, y + k); ++yy) {
+        const float* hsr = hs + static_cast<std::size_t>(yy) * w;
+        const std::int32_t* hcr = hc + static_cast<std::size_t>(yy) * w;
+        for (int x = 0; x < w; ++x) {
+          vs[x] += hsr[x];
+          vc[x] += hcr[x];
+        }
+      }
+      for (int x = 0; x < w; ++x)
+        var[row + x] = flags[row + x] == 0 && vc[x] > 0 ? vs[x] / static_cast<float>(vc[x]) : 0.0f;
     }
   }
   // Pass 3: normalized values in fixed point, and their energy.

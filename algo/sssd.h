@@ -98,7 +98,7 @@ class SssdMatcher {
   std::unique_ptr<std::int16_t[]> nl_, nr_, zeros_;
   std::unique_ptr<std::int32_t[]> energy_[2], energy_w_[2], erw_rev_;
   std::unique_ptr<std::uint8_t[]> flag_[2];
-  std::unique_ptr<float[]> var_[2], mean_[2], tmpf_[2];
+  std::unique_ptr<float[]> var_[2], mean_[2], tmpf_[2], rowf_[2];
   std::unique_ptr<std::int32_t[]> tmpi_[2], rowbuf_[2];
   std::unique_ptr<Band[]> bands_;
   int band_count_ = 0;
