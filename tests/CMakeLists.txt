@@ -10,7 +10,8 @@ add_executable(unit_tests
   test_sssd.cpp
   test_config.cpp
   test_hal_sim.cpp
-  test_registration.cpp)
+  test_registration.cpp
+  test_scan_engine.cpp)
 target_link_libraries(unit_tests PRIVATE seamhead_fw GTest::gtest GTest::gtest_main)
 target_compile_definitions(unit_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
 gtest_discover_tests(unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
