@@ -6,6 +6,17 @@
 namespace seamhead::fw {
 namespace {
 
+// A garbage frame: every pixel on a sparse grid has the same value (a black
+// or white buffer, a stuck sensor). Lit frames of a real scene never are.
+bool IsFlat(Gray8 img, int* value) {
+  const std::uint8_t v = img.at(0, 0);
+  for (int y = 0; y < img.height; y += 7)
+    for (int x = 0; x < img.width; x += 7)
+      if (img.row(y)[x] != v) return false;
+  *value = v;
+  return true;
+}
+
 double MsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -158,6 +169,18 @@ Status ScanEngine::Capture(ScanReport* report) {
                            info->sequence);
     }
     last = info->sequence;
+    if (role.what != hal::Illumination::kDark) {
+      for (int cam = 0; cam < 2; ++cam) {
+        int flat_value = -1;
+        if (IsFlat(raw_[2 * i + cam].view(), &flat_value)) {
+          (void)camera_->Stop();
+          return Status::Error(Code::kDataLoss,
+                               "frame %d (%s): %s image is flat (every sampled pixel %d): sensor, trigger or "
+                               "projector fault",
+                               i, RoleName(role.what), cam == 0 ? "left" : "right", flat_value);
+        }
+      }
+    }
   }
   report->frames = plan_.count;
   return camera_->Stop();

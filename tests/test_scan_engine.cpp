@@ -87,6 +87,18 @@ TEST(ScanEngine, LostFramesAreDataLoss) {
   EXPECT_EQ(f.engine.state(), fw::ScanEngine::State::kFault);
 }
 
+TEST(ScanEngine, AGarbageFrameIsDataLossNamingFrameAndCamera) {
+  Fixture f;
+  ASSERT_TRUE(f.Configure().ok());
+  f.camera.InjectBlackFrameAt(8);  // the uniform frame
+  fw::ScanReport r;
+  const Status s = f.engine.Scan(&r);
+  EXPECT_EQ(s.code(), Code::kDataLoss);
+  EXPECT_TRUE(Contains(s.message(), "frame 8 (uniform): left image is flat (every sampled pixel 0)"))
+      << s.message();
+  EXPECT_EQ(f.engine.state(), fw::ScanEngine::State::kFault);
+}
+
 TEST(ScanEngine, RefusesACameraOfTheWrongSize) {
   Fixture f;
   mock::MockStereoCamera small(160, 120);

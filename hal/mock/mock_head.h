@@ -81,6 +81,7 @@ class MockStereoCamera final : public hal::StereoCamera {
   static void Expose(void* self) { static_cast<MockStereoCamera*>(self)->ExposeNow(); }
   void InjectTimeoutAt(int exposure) { timeout_at_ = exposure; }
   void InjectSequenceJumpAt(int exposure) { jump_at_ = exposure; }
+  void InjectBlackFrameAt(int exposure) { black_at_ = exposure; }
   int exposures() const { return exposures_; }
 
  private:
@@ -91,6 +92,7 @@ class MockStereoCamera final : public hal::StereoCamera {
       return;  // the frame never arrives
     }
     if (exposures_ == jump_at_) sequence_ += 3;  // frames lost in the driver
+    if (exposures_ == black_at_) black_seq_ = static_cast<int>(sequence_);
     pending_ = true;
     info_.sequence = sequence_++;
     info_.timestamp_ns = static_cast<std::uint64_t>(info_.sequence) * 8333333u;
@@ -111,6 +113,13 @@ class MockStereoCamera final : public hal::StereoCamera {
       return Status::Error(Code::kDeadlineExceeded, "mock camera: no frame within %d ms", timeout_ms);
     pending_ = false;
     const std::uint32_t s = info_.sequence;
+    if (static_cast<int>(s) == black_seq_) {  // a buffer the sensor never wrote
+      for (int y = 0; y < height_; ++y) {
+        std::memset(left.row(y), 0, width_);
+        std::memset(right.row(y), 0, width_);
+      }
+      return info_;
+    }
     for (int y = 0; y < height_; ++y)
       for (int x = 0; x < width_; ++x) {
         const std::uint32_t v = (x * 2654435761u) ^ (y * 40503u) ^ (s * 2246822519u);
@@ -122,7 +131,7 @@ class MockStereoCamera final : public hal::StereoCamera {
   }
   int width_, height_;
   bool started_ = false, pending_ = false;
-  int exposures_ = 0, timeout_at_ = -1, jump_at_ = -1;
+  int exposures_ = 0, timeout_at_ = -1, jump_at_ = -1, black_at_ = -1, black_seq_ = -1;
   std::uint32_t sequence_ = 100;
   hal::FrameInfo info_;
 };
