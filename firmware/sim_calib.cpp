@@ -246,71 +246,29 @@ Status RenderCalibrationImages(const sim::RigConfig& rig, const SimCalibOptions&
   std::FILE* poses = std::fopen((dir + "/board_poses.yaml").c_str(), "w");
   if (!poses) return Status::Error(Code::kUnavailable, "%s/board_poses.yaml: cannot write", dir.c_str());
   std::fprintf(poses,
-               "# board frame -> robot frame per image (origin at the first inner corner, x along cols,\n"
-               "# y along rows, z into the board), 4x4 row-major, mm\nposes:\n");
+               "# board frame -> robot frame per image (origin at the first inner corner, x along the\n"
+               "# rows of corners, y along the columns, z the plane normal), 4x4 row-major, mm\nposes:\n");
 
-  std::mt19937 rng(o.seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  unsigned state = o.seed;
   sim::SimHead head;
-  const int w = rig.left.width, h = rig.left.height;
-  Image<std::uint8_t> white, l, r;
-  white.Allocate(rig.projector.width, rig.projector.height);
-  white.Fill(255);
-  l.Allocate(w, h);
-  r.Allocate(w, h);
-  const double sq = o.board.square_mm;
-  const double fx = rig.left.fx;
+  Image<std::uint8_t> l, r;
   for (int i = 0; i < o.poses; ++i) {
-    // Board pose in the head frame: distance 470..730 mm, spread over the
-    // common field of view, tilted up to 35 degrees.
-    const double z = 600 + 130 * u(rng);
-    const double half_w = 0.5 * w / fx * z, half_h = 0.5 * h / fx * z;
-    const double bw = (o.board.cols + 1) * sq, bh = (o.board.rows + 1) * sq;
-    const double x = 0.8 * std::max(0.0, half_w - 0.6 * bw - 40) * u(rng);
-    const double y = 0.8 * std::max(0.0, half_h - 0.6 * bh) * u(rng);
-    const double k = M_PI / 180;
-    Eigen::Isometry3d head_board = Eigen::Isometry3d::Identity();
-    head_board.linear() = (Eigen::AngleAxisd(20 * k * u(rng), Eigen::Vector3d::UnitZ()) *
-                           Eigen::AngleAxisd(35 * k * u(rng), Eigen::Vector3d::UnitY()) *
-                           Eigen::AngleAxisd(35 * k * u(rng), Eigen::Vector3d::UnitX()))
-                              .toRotationMatrix();
-    head_board.translation() = Eigen::Vector3d(x, y, z);
-    sim::Primitive board;
-    board.type = sim::Primitive::Type::kPlane;
-    board.pose = rig.robot_from_head * head_board;
-    board.size = Eigen::Vector3d((o.board.cols + 3) * sq, (o.board.rows + 3) * sq, 0);
-    board.material.albedo = 0.38;  // white squares stay below saturation at the nearest pose
-    board.material.specular = 0.0;
-    board.material.checker_mm = sq;
-    board.material.checker_cols = o.board.cols + 1;
-    board.material.checker_rows = o.board.rows + 1;
-    sim::Scene scene;
-    SH_TRY(scene.Add(board));
-    SH_TRY(head.Configure(rig, scene));
-    const Gray8 pat = white.view();
-    SH_TRY(head.projector().LoadPatterns({&pat, 1}));
-    SH_TRY(head.projector().Select(hal::Illumination::kUniform));
-    SH_TRY(head.camera().Start());
-    SH_TRY(head.camera_trigger().Pulse());
-    Result<hal::FrameInfo> info = head.camera().Retrieve(l.view(), r.view(), 100);
-    if (!info.ok()) return info.status();
-    SH_TRY(head.camera().Stop());
+    // 470..730 mm away, spread over the common field of view, tilted up to 35 degrees.
+    const Eigen::Isometry3d head_board = RandomBoardPose(rig, o.board, 470, 730, 35, &state);
+    const Eigen::Isometry3d robot_board = rig.robot_from_head * head_board;
+    SH_TRY(RenderBoard(head, rig, robot_board, o.board, &l, &r).WithContext("pose %d: ", i + 1));
     char name[64];
     for (int cam = 0; cam < 2; ++cam) {
       std::snprintf(name, sizeof name, "%s%02d.png", cam == 0 ? "left" : "right", i + 1);
-      const Image<std::uint8_t>& img = cam == 0 ? l : r;
-      const cv::Mat m(h, w, CV_8UC1, const_cast<std::uint8_t*>(img.data()));
+      Image<std::uint8_t>& img = cam == 0 ? l : r;
+      const cv::Mat m(img.height(), img.width(), CV_8UC1, img.data());
       if (!cv::imwrite(dir + "/" + name, m))
         return Status::Error(Code::kUnavailable, "%s/%s: cannot write", dir.c_str(), name);
     }
-    // Board frame as OpenCV's calibration sees it: origin at the first inner
-    // corner (local -x, -y corner of the dark square grid), x along columns.
-    Eigen::Isometry3d corner = Eigen::Isometry3d::Identity();
-    corner.translation() = Eigen::Vector3d(-0.5 * (o.board.cols - 1) * sq, -0.5 * (o.board.rows - 1) * sq, 0);
-    const Eigen::Matrix4d M = (board.pose * corner).matrix();
+    const Eigen::Matrix4d M = robot_board.matrix();
     std::fprintf(poses, "  - [");
     for (int a = 0; a < 16; ++a) std::fprintf(poses, "%.9g%s", M(a / 4, a % 4), a == 15 ? "]\n" : ", ");
-    std::fprintf(stderr, "[sim-calib] pose %2d/%d: board at %.0f mm\n", i + 1, o.poses, z);
+    std::fprintf(stderr, "[sim-calib] pose %2d/%d: board at %.0f mm\n", i + 1, o.poses, head_board.translation().z());
   }
   std::fclose(poses);
   return Status::Ok();
