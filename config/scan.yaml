@@ -14,6 +14,7 @@ matcher:
   lr_tolerance_px: 1
   min_correlation: 0.5     # window correlation of the best match
   uniqueness_percent: 0    # 0: off (saw-tooth periods look alike by design)
+  normalize_radius: 2      # pixels are normalized by the RMS temporal deviation of their 5x5 neighbourhood
 working_range_mm: [520, 700]  # depth along the rectified left optical axis
 filter:
   speckle_min_region_px: 64  # smaller disparity islands are removed

@@ -216,6 +216,9 @@ Result<ScanConfig> LoadScanConfig(const std::string& path) {
     SH_ASSIGN_OR_RETURN(m.lr_tolerance_px, p.Integer("lr_tolerance_px", m.lr_tolerance_px));
     SH_ASSIGN_OR_RETURN(m.min_correlation, p.Number("min_correlation", m.min_correlation));
     SH_ASSIGN_OR_RETURN(m.uniqueness_percent, p.Number("uniqueness_percent", m.uniqueness_percent));
+    SH_ASSIGN_OR_RETURN(m.normalize_radius, p.Integer("normalize_radius", m.normalize_radius));
+    if (m.normalize_radius < -1 || m.normalize_radius > limits::kMaxWindowRadius)
+      return p.Error("normalize_radius", "must be -1 (per pixel) or within 0..5");
     if (m.min_correlation < -1 || m.min_correlation > 1)
       return p.Error("min_correlation", "must be within -1..1");
     if (m.uniqueness_percent < 0 || m.uniqueness_percent > 100)
