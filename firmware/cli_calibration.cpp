@@ -2,6 +2,8 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <string>
 
 #include "firmware/calibrate.h"
@@ -46,6 +48,26 @@ void PrintHandEye(const fw::HandEyeResult& r) {
                : best < 0.3        ? "good"
                : best < 1.0        ? "marginal: board spread above 0.3 mm"
                                    : "redo: board spread above 1 mm (check the pose convention)");
+}
+
+// Rewrites calib.yaml with a new transform, keeping the calibrate step's
+// `calibration_report` section of the input file (it describes the same
+// intrinsics and extrinsics, which do not change).
+Status SaveUpdatedCalibration(const std::string& in, const std::string& out, const StereoCalibration& c) {
+  std::string report;
+  {
+    std::ifstream f(in);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    const std::string text = ss.str();
+    const auto pos = text.find("\ncalibration_report:");
+    if (pos != std::string::npos) report = text.substr(pos + 1);
+  }
+  SH_TRY(fw::SaveCalibration(out, c, nullptr));
+  if (report.empty()) return Status::Ok();
+  std::ofstream f(out, std::ios::app);
+  f << report;
+  return f ? Status::Ok() : Status::Error(Code::kDataLoss, "%s: write failed", out.c_str());
 }
 
 }  // namespace
@@ -119,7 +141,7 @@ int RunRegister(const Options& o) {
                : worst < 1.0 ? "marginal: check the rejected points or add more spread-out points"
                              : "redo: held-out errors above 1 mm");
   calib->robot_from_cam = reg->robot_from_cam.matrix();
-  if (Status s = fw::SaveCalibration(o.out, *calib, nullptr); !s.ok()) return Fail(s);
+  if (Status s = SaveUpdatedCalibration(o.calib, o.out, *calib); !s.ok()) return Fail(s);
   std::fprintf(stderr, "[register] wrote T_robot_cam to %s\n", o.out.c_str());
   return 0;
 }
@@ -165,7 +187,7 @@ int RunHandEye(const Options& o) {
   PrintHandEye(*r);
   calib->has_flange_from_cam = true;
   calib->flange_from_cam = r->flange_from_cam.matrix();
-  if (Status s = fw::SaveCalibration(o.out, *calib, nullptr); !s.ok()) return Fail(s);
+  if (Status s = SaveUpdatedCalibration(o.calib, o.out, *calib); !s.ok()) return Fail(s);
   std::fprintf(stderr, "[handeye] wrote T_flange_cam to %s\n", o.out.c_str());
   return 0;
 }

@@ -96,19 +96,31 @@ Result<Registration> RegisterPoints(const std::vector<PointPair>& all, double re
       return Status::Error(f.status().code(), "registration: %s (lines %d..%d)", f.status().message(),
                            kept.front().line, kept.back().line);
     }
+    // Leave-one-out residuals: an outlier pulls a fit that includes it
+    // towards itself, but a fit without it predicts it badly.
     std::vector<double> res(kept.size());
     std::size_t worst = 0;
     for (std::size_t i = 0; i < kept.size(); ++i) {
-      res[i] = (kept[i].robot - f->transform * kept[i].cam).norm();
+      Result<RigidFit> without = fit(kept, i);
+      const Eigen::Isometry3d& T = without.ok() ? without->transform : f->transform;
+      res[i] = (kept[i].robot - T * kept[i].cam).norm();
       if (res[i] > res[worst]) worst = i;
     }
-    std::vector<double> sorted = res;
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double sigma = 1.4826 * sorted[sorted.size() / 2];
-    if (kept.size() > 4 && res[worst] > std::max(reject_mm, 4 * sigma)) {
-      reg.rejected_lines.push_back(kept[worst].line);
-      kept.erase(kept.begin() + static_cast<std::ptrdiff_t>(worst));
-      continue;
+    // Judge the worst pair against the spread of the others under a fit
+    // without it (an outlier inflates any spread it is part of).
+    if (kept.size() > 4) {
+      Result<RigidFit> without = fit(kept, worst);
+      if (without.ok()) {
+        double s2 = 0;
+        for (std::size_t i = 0; i < kept.size(); ++i)
+          if (i != worst) s2 += (kept[i].robot - without->transform * kept[i].cam).squaredNorm();
+        const double sigma = std::sqrt(s2 / (kept.size() - 1));
+        if (res[worst] > std::max(reject_mm, 4 * sigma)) {
+          reg.rejected_lines.push_back(kept[worst].line);
+          kept.erase(kept.begin() + static_cast<std::ptrdiff_t>(worst));
+          continue;
+        }
+      }
     }
     reg.robot_from_cam = f->transform;
     reg.rms_mm = f->rms_mm;

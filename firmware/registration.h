@@ -39,8 +39,9 @@ struct Registration {
   AxisErrors held_out;              // leave-one-out errors of the kept pairs
 };
 
-// Kabsch fit, then drops the worst pair while its residual exceeds
-// max(reject_mm, 4 x robust sigma) and more than 4 pairs remain.
+// Kabsch fit, then drops the pair with the worst leave-one-out residual
+// while that residual exceeds max(reject_mm, 4 x the RMS residual of the
+// other pairs under a fit without it) and more than 4 pairs remain.
 Result<Registration> RegisterPoints(const std::vector<PointPair>& pairs, double reject_mm = 1.0);
 
 // Inner corners of a chessboard seen in a raw stereo pair, triangulated in

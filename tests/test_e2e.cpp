@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
 #include <sstream>
@@ -207,6 +208,40 @@ TEST_F(PlateScan, BadCapturesAreRefusedWithOneLine) {
   }
   // Nothing produced before is lost: the original capture still replays.
   EXPECT_EQ(Cli("replay " + cap + " --out " + dir_ + "/replay2").exit_code, 0);
+}
+
+TEST_F(PlateScan, RegisterWritesTRobotCamAndRefusesCollinearPoints) {
+  ASSERT_EQ(run_.exit_code, 0) << run_.err;
+  // Points seen by the head and touched by the robot: robot = T * cam with
+  // T a 90 degree turn about z plus an offset; one touch is 5 mm off.
+  std::ofstream csv(dir_ + "/points.csv");
+  csv << "x_cam,y_cam,z_cam,x_robot,y_robot,z_robot\n";
+  const double cam[7][3] = {{0, 0, 600},    {100, 0, 620},  {0, 80, 580},  {-90, -60, 640},
+                            {50, -70, 590}, {-40, 90, 610}, {120, 60, 650}};
+  for (int i = 0; i < 7; ++i) {
+    const double x = -cam[i][1] + 500, y = cam[i][0] - 20, z = cam[i][2] - 600 + (i == 4 ? 5.0 : 0.0);
+    csv << cam[i][0] << "," << cam[i][1] << "," << cam[i][2] << "," << x << "," << y << "," << z << "\n";
+  }
+  csv.close();
+  const CliRun r = Cli("register --points " + dir_ + "/points.csv --calib " + dir_ +
+                       "/capture/calib.yaml --out " + dir_ + "/registered.yaml");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(Contains(r.err, "rejected " + dir_ + "/points.csv:6")) << r.err;
+  cv::FileStorage fs(dir_ + "/registered.yaml", cv::FileStorage::READ);
+  ASSERT_TRUE(fs.isOpened());
+  cv::Mat T;
+  fs["T_robot_cam"] >> T;
+  ASSERT_EQ(T.rows, 4);
+  const cv::Mat expected = (cv::Mat_<double>(4, 4) << 0, -1, 0, 500, 1, 0, 0, -20, 0, 0, 1, -600, 0, 0, 0, 1);
+  EXPECT_LT(cv::norm(T - expected), 1e-6) << "T_robot_cam not recovered: " << T;
+
+  std::ofstream line(dir_ + "/line.csv");
+  for (int i = 0; i < 5; ++i) line << 10 * i << ",0,600," << 10 * i << ",0,0\n";
+  line.close();
+  ExpectOneLineError(Cli("register --points " + dir_ + "/line.csv --calib " + dir_ +
+                         "/capture/calib.yaml --out " + dir_ + "/never.yaml"),
+                     dir_ + "/line.csv: registration: the 5 points are (nearly) collinear");
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/never.yaml"));
 }
 
 TEST(Cli, MissingSceneAndUsageErrors) {
