@@ -62,20 +62,6 @@ Status WriteDisparityPng(const std::string& path, ImageView<const float> d, int 
   return Status::Ok();
 }
 
-Status ReadDisparityPng(const std::string& path, int offset, Image<float>* out) {
-  const cv::Mat img = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (img.empty()) return Status::Error(Code::kNotFound, "%s: cannot read PNG", path.c_str());
-  if (img.type() != CV_16UC1)
-    return Status::Error(Code::kInvalidArgument, "%s: not a 16-bit gray PNG", path.c_str());
-  out->Allocate(img.cols, img.rows);
-  for (int y = 0; y < img.rows; ++y)
-    for (int x = 0; x < img.cols; ++x) {
-      const std::uint16_t v = img.at<std::uint16_t>(y, x);
-      out->view().at(x, y) = v == 0 ? kInvalidDisparity : v / 16.0f + offset;
-    }
-  return Status::Ok();
-}
-
 Status WriteResultJson(const std::string& path, const ScanReport& r, const ScanEngine& engine,
                        const ResultExtras& extras) {
   std::FILE* f = std::fopen(path.c_str(), "w");

@@ -20,8 +20,6 @@ Status WritePly(const std::string& path, const PointBuffer& points);
 // the file is exactly OpenCV's CV_16S x16 convention), else min_disparity - 1.
 int DisparityPngOffset(const SssdConfig& matcher);
 Status WriteDisparityPng(const std::string& path, ImageView<const float> disparity, int offset_px);
-// Reads one back as float px (kInvalidDisparity where 0).
-Status ReadDisparityPng(const std::string& path, int offset_px, Image<float>* out);
 
 struct ResultExtras {
   std::string source;  // "sim:<scene>" or "replay:<dir>"

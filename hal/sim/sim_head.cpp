@@ -149,6 +149,7 @@ Status SimHead::Configure(const RigConfig& rig, const Scene& scene) {
   robot_from_cam_[0] = rig.robot_from_head * rig.head_from_left;
   robot_from_cam_[1] = rig.robot_from_head * rig.head_from_right;
   proj_from_robot_ = (rig.robot_from_head * rig.head_from_projector).inverse();
+  proj_centre_ = (rig.robot_from_head * rig.head_from_projector).translation();
   const int w = rig.left.width, h = rig.left.height;
   for (int c = 0; c < 2; ++c) {
     CameraGeom& g = geom_[c];
@@ -198,7 +199,7 @@ bool SimHead::Lit(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double* co
   const ProjectorModel& pm = rig_.projector;
   const double u = pm.fx * q.x() / q.z() + pm.cx, v = pm.fy * q.y() / q.z() + pm.cy;
   if (u < 0 || v < 0 || u > pm.width - 1 || v > pm.height - 1) return false;
-  const Eigen::Vector3d c = proj_from_robot_.inverse().translation();
+  const Eigen::Vector3d c = proj_centre_;
   const Eigen::Vector3d to_p = p - c;
   const double d = to_p.norm();
   const Eigen::Vector3d dir = to_p / d;
@@ -253,7 +254,7 @@ void SimHead::TraceCamera(int cam) {
       Eigen::Vector2d uv;
       if (!Lit(p, hit.normal, &cos_i, &dist, &uv)) continue;
       const double falloff = (rad.reference_mm * rad.reference_mm) / (dist * dist);
-      const Eigen::Vector3d l = (proj_from_robot_.inverse().translation() - p).normalized();
+      const Eigen::Vector3d l = (proj_centre_ - p).normalized();
       const Eigen::Vector3d v = -dir;
       const Eigen::Vector3d hv = (l + v).normalized();
       const double spec = std::pow(std::max(0.0, hit.normal.dot(hv)), mat.shininess);

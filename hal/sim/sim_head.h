@@ -129,6 +129,7 @@ class SimHead {
   SimCamera camera_;
   Eigen::Isometry3d robot_from_cam_[2];
   Eigen::Isometry3d proj_from_robot_;
+  Eigen::Vector3d proj_centre_ = Eigen::Vector3d::Zero();  // projector centre, robot frame
   std::array<CameraGeom, 2> geom_;
   Image<float> render_[2], blur_tmp_[2];
   SerialExecutor serial_;
