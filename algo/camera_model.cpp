@@ -36,6 +36,21 @@ Eigen::Vector2d CameraModel::Undistort(const Eigen::Vector2d& xd) const {
   return x;
 }
 
+Eigen::Vector2d CameraModel::UndistortFixedPoint(const Eigen::Vector2d& xd, int iterations) const {
+  // The operation order follows OpenCV's so that results agree to the last bit.
+  double x = xd.x(), y = xd.y();
+  for (int i = 0; i < iterations; ++i) {
+    const double r2 = x * x + y * y;
+    const double inv_radial = 1 / (1 + ((k3 * r2 + k2) * r2 + k1) * r2);
+    if (inv_radial < 0) return xd;
+    const double dx = 2 * p1 * x * y + p2 * (r2 + 2 * x * x);
+    const double dy = p1 * (r2 + 2 * y * y) + 2 * p2 * x * y;
+    x = (xd.x() - dx) * inv_radial;
+    y = (xd.y() - dy) * inv_radial;
+  }
+  return {x, y};
+}
+
 Eigen::Vector2d CameraModel::Project(const Eigen::Vector3d& p) const {
   const Eigen::Vector2d d = Distort({p.x() / p.z(), p.y() / p.z()});
   return {fx * d.x() + cx, fy * d.y() + cy};

@@ -17,6 +17,10 @@ struct CameraModel {
   Eigen::Vector2d Distort(const Eigen::Vector2d& xn) const;
   // Distorted normalized -> ideal normalized (iterative; |residual| < 1e-12).
   Eigen::Vector2d Undistort(const Eigen::Vector2d& xd) const;
+  // Distorted normalized -> ideal normalized by exactly `iterations` fixed-point steps
+  // x <- (xd - tangential(x)) / radial(x), OpenCV's undistortPoints (5 steps there); returns xd if the
+  // radial factor turns negative. Coarser than Undistort for strong distortion; for agreement with OpenCV.
+  Eigen::Vector2d UndistortFixedPoint(const Eigen::Vector2d& xd, int iterations) const;
   // Camera-frame point (mm) -> distorted pixel. z must be > 0.
   Eigen::Vector2d Project(const Eigen::Vector3d& p) const;
   // Distorted pixel -> unit-z ray (x, y, 1) in the camera frame.

@@ -32,7 +32,7 @@ constexpr std::int32_t kInfCost = INT32_MAX;
 using UpdateFn = void (*)(const std::int16_t* a, const std::int16_t* const* r, const std::int16_t* s,
                           const std::int16_t* const* q, int pairs, int n, std::int32_t* c);
 
-[[maybe_unused]] void UpdateScalar(const std::int16_t* a, const std::int16_t* const* r, const std::int16_t* s,
+void UpdateScalar(const std::int16_t* a, const std::int16_t* const* r, const std::int16_t* s,
                                    const std::int16_t* const* q, int pairs, int n, std::int32_t* c) {
   for (int p = 0; p < pairs; ++p) {
     const std::int32_t a0 = a[2 * p], a1 = a[2 * p + 1];
@@ -92,17 +92,28 @@ __attribute__((target("avx2"))) void UpdateAvx2(const std::int16_t* a, const std
 }
 #endif
 
-UpdateFn PickUpdate() {
+bool HasKernel(SssdKernel k) {
 #if defined(__x86_64__)
   __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx2")) return UpdateAvx2;
-  return UpdateSse2;
+  if (k == SssdKernel::kAvx2) return __builtin_cpu_supports("avx2");
+  return true;  // SSE2 is part of x86-64
 #else
-  return UpdateScalar;
+  return k == SssdKernel::kScalar;
 #endif
 }
 
-const UpdateFn kUpdate = PickUpdate();
+UpdateFn KernelFn(SssdKernel k) {
+  switch (k) {
+#if defined(__x86_64__)
+    case SssdKernel::kAvx2:
+      return UpdateAvx2;
+    case SssdKernel::kSse2:
+      return UpdateSse2;
+#endif
+    default:
+      return UpdateScalar;
+  }
+}
 
 SH_CLONES void RowStats(const std::uint8_t* __restrict v, std::int32_t* __restrict sum,
                         std::int32_t* __restrict sum2, std::int32_t* __restrict lo,
@@ -182,7 +193,29 @@ void BoxSum(const std::int32_t* in, std::int32_t* tmp, std::int32_t* out, int w,
 
 }  // namespace
 
+const char* SssdKernelName(SssdKernel k) {
+  switch (k) {
+    case SssdKernel::kAuto:
+      return "auto";
+    case SssdKernel::kScalar:
+      return "scalar";
+    case SssdKernel::kSse2:
+      return "sse2";
+    case SssdKernel::kAvx2:
+      return "avx2";
+  }
+  return "?";
+}
+
 Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdConfig& c, int bands) {
+  SssdKernel kernel = c.kernel;
+  if (kernel == SssdKernel::kAuto)
+    kernel = HasKernel(SssdKernel::kAvx2) ? SssdKernel::kAvx2
+             : HasKernel(SssdKernel::kSse2) ? SssdKernel::kSse2
+                                            : SssdKernel::kScalar;
+  if (!HasKernel(kernel))
+    return Status::Error(Code::kUnavailable, "matcher: the %s kernel is not available on this CPU",
+                         SssdKernelName(kernel));
   if (width < 16 || height < 16 || width > limits::kMaxImageWidth || height > limits::kMaxImageHeight)
     return Status::Error(Code::kOutOfRange, "matcher: image %dx%d outside 16..%dx%d", width, height,
                          limits::kMaxImageWidth, limits::kMaxImageHeight);
@@ -203,6 +236,8 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
   if (bands < 1 || bands > 64)
     return Status::Error(Code::kOutOfRange, "matcher: %d bands, must be 1..64", bands);
   config_ = c;
+  kernel_ = kernel;
+  update_ = KernelFn(kernel);
   width_ = width;
   height_ = height;
   max_frames_ = max_frames;
@@ -379,7 +414,7 @@ void SssdMatcher::UpdateColumns(int y_add, int y_sub, std::int32_t* colsum) cons
       ra[p] = &nr_[((static_cast<std::size_t>(p) * height_ + y_add) * rrow_ + base) * 2];
       if (sub) rs[p] = &nr_[((static_cast<std::size_t>(p) * height_ + y_sub) * rrow_ + base) * 2];
     }
-    kUpdate(a, ra, s, rs, pairs_, nd_pad_, colsum + static_cast<std::size_t>(x) * nd_pad_);
+    update_(a, ra, s, rs, pairs_, nd_pad_, colsum + static_cast<std::size_t>(x) * nd_pad_);
   }
 }
 

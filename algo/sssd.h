@@ -30,6 +30,12 @@ inline bool IsValidDisparity(float d) {
   return d > -1.0e8f;
 }
 
+// The correlation kernel (the innermost loop). kAuto picks the best one the
+// CPU has; the others force one (tests compare them bit for bit; kScalar is
+// what a head without SSE2/AVX2, e.g. an ARM one, runs).
+enum class SssdKernel { kAuto, kScalar, kSse2, kAvx2 };
+const char* SssdKernelName(SssdKernel kernel);
+
 struct SssdConfig {
   int window_radius = 2;      // window is (2r+1)^2 px, r in 0..limits::kMaxWindowRadius
   int min_disparity = 0;      // px, may be negative on verged rigs
@@ -48,6 +54,7 @@ struct SssdConfig {
   // (2k+1)^2 neighbourhood, so gain and offset still cancel locally while
   // low-contrast (noisier) pixels weigh less.
   int normalize_radius = 2;
+  SssdKernel kernel = SssdKernel::kAuto;
 };
 
 struct MatchStats {
@@ -73,6 +80,8 @@ class SssdMatcher {
                MatchStats* stats, Executor* executor = nullptr);
 
   const SssdConfig& config() const { return config_; }
+  // The kernel Configure() chose (never kAuto).
+  SssdKernel kernel() const { return kernel_; }
 
  private:
   struct Band {
@@ -87,7 +96,11 @@ class SssdMatcher {
   void UpdateColumns(int y_add, int y_sub, std::int32_t* colsum) const;
   void MatchBand(Band& band);
 
+  using UpdateKernel = void (*)(const std::int16_t*, const std::int16_t* const*, const std::int16_t*,
+                                const std::int16_t* const*, int, int, std::int32_t*);
   SssdConfig config_;
+  SssdKernel kernel_ = SssdKernel::kScalar;
+  UpdateKernel update_ = nullptr;
   int width_ = 0, height_ = 0, max_frames_ = 0, frames_ = 0, pairs_ = 0;
   int nd_pad_ = 0;             // disparities rounded up to a multiple of 16
   int margin_ = 0, rrow_ = 0;  // reversed right row: margin and length (pairs)

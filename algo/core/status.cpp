@@ -1,5 +1,7 @@
 #include "algo/core/status.h"
 
+#include <cstdlib>
+
 namespace seamhead {
 
 const char* CodeName(Code code) {
@@ -50,5 +52,13 @@ Status Status::WithContext(const char* fmt, ...) const {
   if (n < kMaxMessage - 1) std::snprintf(s.message_ + n, kMaxMessage - n, "%s", message_);
   return s;
 }
+
+namespace internal {
+void ValueOfError(const Status& status) {
+  std::fprintf(stderr, "seamhead: fatal: value of an error Result (%s): %s\n", CodeName(status.code()),
+               status.message());
+  std::abort();
+}
+}  // namespace internal
 
 }  // namespace seamhead

@@ -3,11 +3,6 @@
 #include <cstring>
 
 namespace seamhead::replay {
-namespace {
-const char* Name(hal::Illumination w) {
-  return w == hal::Illumination::kPattern ? "pattern" : w == hal::Illumination::kUniform ? "uniform" : "dark";
-}
-}  // namespace
 
 Status ReplayHead::Configure(int width, int height, std::span<const hal::Illumination> roles) {
   if (roles.empty() || static_cast<int>(roles.size()) > limits::kMaxFramesPerScan)
@@ -35,7 +30,7 @@ Status ReplayTrigger::DoSetState(bool active) {
   if (h.selected_ != h.roles_[h.next_]) {
     h.pending_error_ = Status::Error(Code::kInvalidArgument,
                                      "replay: frame %d was recorded as '%s' but the scan asks for '%s'",
-                                     h.next_, Name(h.roles_[h.next_]), Name(h.selected_));
+                                     h.next_, hal::IlluminationName(h.roles_[h.next_]), hal::IlluminationName(h.selected_));
   }
   h.exposed_ = h.next_++;
   return Status::Ok();
@@ -54,27 +49,55 @@ int ReplayCamera::DoHeight() const {
 }
 
 Status ReplayCamera::DoStart() {
-  head_.next_ = 0;
-  head_.exposed_ = -1;
-  head_.pending_error_ = Status::Ok();
+  head_.started_ = true;
+  DoFlush();
   return Status::Ok();
 }
 
-Result<hal::FrameInfo> ReplayCamera::DoRetrieve(MutableGray8 left, MutableGray8 right, int timeout_ms) {
+Status ReplayCamera::DoStop() {
+  head_.started_ = false;
+  return Status::Ok();
+}
+
+bool ReplayCamera::DoStarted() const {
+  return head_.started_;
+}
+
+int ReplayCamera::DoFlush() {
+  const int n = head_.exposed_ >= 0;
+  head_.next_ = 0;
+  head_.exposed_ = -1;
+  head_.pending_error_ = Status::Ok();
+  return n;
+}
+
+Result<hal::StereoFrame> ReplayCamera::DoAcquire(hal::TimeNs) {
   ReplayHead& h = head_;
   if (!h.pending_error_.ok()) return h.pending_error_;
-  if (h.exposed_ < 0)
-    return Status::Error(Code::kDeadlineExceeded, "replay: no frame within %d ms", timeout_ms);
+  if (h.exposed_ < 0) {
+    ++counters_.timeouts;
+    return Status::Error(Code::kDeadlineExceeded, "replay: no frame before the deadline (no trigger)");
+  }
+  if (h.lent_ >= 0)
+    return Status::Error(Code::kFailedPrecondition, "replay: frame %d is still lent (one at a time)", h.lent_);
   const int i = h.exposed_;
   h.exposed_ = -1;
-  for (int y = 0; y < h.height_; ++y) {
-    std::memcpy(left.row(y), h.frames_[2 * i].view().row(y), h.width_);
-    std::memcpy(right.row(y), h.frames_[2 * i + 1].view().row(y), h.width_);
-  }
-  hal::FrameInfo info;
-  info.sequence = static_cast<std::uint32_t>(i);
-  info.timestamp_ns = static_cast<std::uint64_t>(i) * 8333333u;
-  return info;
+  h.lent_ = i;
+  ++counters_.frames;
+  hal::StereoFrame f;
+  f.left = h.frames_[2 * i].view();
+  f.right = h.frames_[2 * i + 1].view();
+  f.info.sequence = static_cast<std::uint32_t>(i);
+  f.info.timestamp_ns = static_cast<std::uint64_t>(i) * 8333333u;
+  f.buffer = i;
+  return f;
+}
+
+Status ReplayCamera::DoRelease(const hal::StereoFrame& frame) {
+  if (frame.buffer != head_.lent_)
+    return Status::Error(Code::kInvalidArgument, "replay: frame %d is not lent", frame.buffer);
+  head_.lent_ = -1;
+  return Status::Ok();
 }
 
 }  // namespace seamhead::replay

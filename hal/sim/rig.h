@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 
+#include "algo/calibration.h"
 #include "algo/camera_model.h"
 
 namespace seamhead::sim {
@@ -40,5 +41,8 @@ struct RigConfig {
   Radiometry radiometry;
   unsigned noise_seed = 1;
 };
+
+// The calibration a perfect calibration of the rig would give.
+StereoCalibration TrueCalibration(const RigConfig& rig);
 
 }  // namespace seamhead::sim

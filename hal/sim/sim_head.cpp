@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "algo/random.h"
 #include "config/limits.h"
 
 namespace seamhead::sim {
@@ -39,13 +40,6 @@ void GaussianBlur(ImageView<float> img, ImageView<float> tmp, double sigma) {
   }
 }
 
-inline std::uint32_t XorShift(std::uint32_t& s) {
-  s ^= s << 13;
-  s ^= s >> 17;
-  s ^= s << 5;
-  return s;
-}
-
 }  // namespace
 
 Status SimTrigger::DoSetState(bool active) {
@@ -61,12 +55,15 @@ int SimProjector::DoWidth() const {
 int SimProjector::DoHeight() const {
   return head_.rig_.projector.height;
 }
+int SimProjector::DoCapacity() const {
+  return limits::kMaxPatternFrames;
+}
+Status SimProjector::DoWaitReady(hal::TimeNs) {
+  return Status::Ok();
+}
 
 Status SimProjector::DoLoadPatterns(std::span<const Gray8> patterns) {
   if (!head_.configured_) return Status::Error(Code::kFailedPrecondition, "sim projector: not configured");
-  if (static_cast<int>(patterns.size()) > limits::kMaxPatternFrames)
-    return Status::Error(Code::kResourceExhausted, "sim projector: %zu patterns, memory holds %d",
-                         patterns.size(), limits::kMaxPatternFrames);
   const ProjectorModel& pm = head_.rig_.projector;
   const int n = static_cast<int>(patterns.size());
   head_.proj_images_ = std::make_unique<Image<float>[]>(n + 1);
@@ -109,28 +106,58 @@ int SimCamera::DoHeight() const {
 Status SimCamera::DoStart() {
   if (!head_.configured_) return Status::Error(Code::kFailedPrecondition, "sim camera: not configured");
   head_.started_ = true;
-  head_.queue_size_ = 0;
   return Status::Ok();
 }
 
 Status SimCamera::DoStop() {
   head_.started_ = false;
+  DoFlush();
   return Status::Ok();
 }
 
-Result<hal::FrameInfo> SimCamera::DoRetrieve(MutableGray8 left, MutableGray8 right, int timeout_ms) {
-  if (!head_.started_) return Status::Error(Code::kFailedPrecondition, "sim camera: not started");
-  if (head_.queue_size_ == 0)
-    return Status::Error(Code::kDeadlineExceeded, "sim camera: no frame within %d ms (trigger not fired?)",
-                         timeout_ms);
-  SimHead::Slot& s = head_.queue_[head_.queue_head_];
-  for (int y = 0; y < left.height; ++y) {
-    std::memcpy(left.row(y), s.left.view().row(y), left.width);
-    std::memcpy(right.row(y), s.right.view().row(y), right.width);
+bool SimCamera::DoStarted() const {
+  return head_.started_;
+}
+
+Result<hal::StereoFrame> SimCamera::DoAcquire(hal::TimeNs deadline) {
+  if (head_.queue_size_ == 0) {
+    // Exposures happen on the trigger, so none can arrive while we wait;
+    // wait out the deadline as a driver would.
+    head_.clock_->SleepUntil(deadline);
+    ++head_.counters_.timeouts;
+    return Status::Error(Code::kDeadlineExceeded, "sim camera: no frame before the deadline (trigger not fired?)");
   }
+  const int slot = head_.queue_[head_.queue_head_];
   head_.queue_head_ = (head_.queue_head_ + 1) % SimHead::kQueueDepth;
   --head_.queue_size_;
-  return s.info;
+  SimHead::Slot& s = head_.slots_[slot];
+  s.lent = true;
+  ++head_.counters_.frames;
+  hal::StereoFrame f;
+  f.left = s.left.view();
+  f.right = s.right.view();
+  f.info = s.info;
+  f.buffer = slot;
+  return f;
+}
+
+Status SimCamera::DoRelease(const hal::StereoFrame& frame) {
+  if (frame.buffer >= SimHead::kQueueDepth || !head_.slots_[frame.buffer].lent)
+    return Status::Error(Code::kInvalidArgument, "sim camera: buffer %d is not lent", frame.buffer);
+  head_.slots_[frame.buffer].lent = false;
+  return Status::Ok();
+}
+
+int SimCamera::DoFlush() {
+  const int n = head_.queue_size_;
+  head_.queue_size_ = 0;
+  return n;
+}
+
+hal::CameraCounters SimCamera::DoCounters() const {
+  hal::CameraCounters c = head_.counters_;
+  c.dropped = head_.dropped_;
+  return c;
 }
 
 Status SimHead::Configure(const RigConfig& rig, const Scene& scene) {
@@ -174,19 +201,22 @@ Status SimHead::Configure(const RigConfig& rig, const Scene& scene) {
     render_[c].Allocate(w, h);
     blur_tmp_[c].Allocate(w, h);
   }
-  for (Slot& s : queue_) {
+  for (Slot& s : slots_) {
     s.left.Allocate(w, h);
     s.right.Allocate(w, h);
+    s.lent = false;
   }
+  queue_size_ = 0;
   // A fixed table of standard normal samples (Box–Muller), indexed at random.
   constexpr int kTable = 1 << 16;
   gauss_table_ = std::make_unique<float[]>(kTable);
   std::uint32_t s = 0x9E3779B9u ^ rig.noise_seed;
   for (int i = 0; i < kTable; i += 2) {
-    const double u1 = (XorShift(s) + 1.0) / 4294967297.0, u2 = XorShift(s) / 4294967296.0;
-    const double m = std::sqrt(-2.0 * std::log(u1));
-    gauss_table_[i] = static_cast<float>(m * std::cos(2 * M_PI * u2));
-    gauss_table_[i + 1] = static_cast<float>(m * std::sin(2 * M_PI * u2));
+    const double u1 = (XorShift32(s) + 1.0) / 4294967297.0, u2 = XorShift32(s) / 4294967296.0;
+    double z0, z1;
+    BoxMuller(u1, u2, &z0, &z1);
+    gauss_table_[i] = static_cast<float>(z0);
+    gauss_table_[i + 1] = static_cast<float>(z1);
   }
   configured_ = true;
   return Status::Ok();
@@ -303,7 +333,7 @@ void SimHead::Render(int cam, std::uint32_t seq, MutableGray8 out) {
     for (int x = 0; x < w; ++x) {
       const float signal = r[x];
       const float sigma = std::sqrt(read2 + std::max(0.f, signal - dark) * inv_e);
-      const float v = signal + sigma * gauss_table_[XorShift(s) >> 16];
+      const float v = signal + sigma * gauss_table_[XorShift32(s) >> 16];
       o[x] = static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
     }
   }
@@ -319,18 +349,34 @@ void SimHead::Expose() {
     ++ignored_triggers_;
     return;
   }
-  if (queue_size_ == kQueueDepth) {  // overrun: the oldest pair is lost, as in a V4L2 queue
+  if (stalled_) return;  // injected fault: the sensor delivers nothing
+  const std::uint32_t seq = sequence_++;
+  // A free buffer: neither queued nor lent. When every buffer is queued the
+  // oldest queued pair is overwritten (lost), as in a V4L2 queue; when none
+  // can be taken the new frame is lost.
+  int slot = -1;
+  for (int i = 0; i < kQueueDepth && slot < 0; ++i) {
+    bool queued = false;
+    for (int k = 0; k < queue_size_; ++k) queued |= queue_[(queue_head_ + k) % kQueueDepth] == i;
+    if (!slots_[i].lent && !queued) slot = i;
+  }
+  if (slot < 0 && queue_size_ > 0) {
+    slot = queue_[queue_head_];
     queue_head_ = (queue_head_ + 1) % kQueueDepth;
     --queue_size_;
     ++dropped_;
   }
-  Slot& s = queue_[(queue_head_ + queue_size_) % kQueueDepth];
-  const std::uint32_t seq = sequence_++;
+  if (slot < 0) {
+    ++dropped_;
+    return;
+  }
+  Slot& s = slots_[slot];
   exposing_ = &s;
   exposing_seq_ = seq;
   executor_->Run(2, RenderTask, this);
   s.info.sequence = seq;
   s.info.timestamp_ns = static_cast<std::uint64_t>(seq * rig_.radiometry.frame_period_ms * 1e6);
+  queue_[(queue_head_ + queue_size_) % kQueueDepth] = slot;
   ++queue_size_;
 }
 

@@ -19,6 +19,7 @@
 #include "algo/core/executor.h"
 #include "algo/core/image.h"
 #include "hal/camera.h"
+#include "hal/clock.h"
 #include "hal/digital_io.h"
 #include "hal/projector.h"
 #include "hal/sim/rig.h"
@@ -38,6 +39,8 @@ class SimTrigger final : public hal::DigitalOut {
   bool state_ = false;
 };
 
+// Holds up to limits::kMaxPatternFrames patterns; a selection is on screen
+// at once (WaitReady never waits).
 class SimProjector final : public hal::Projector {
  public:
   explicit SimProjector(SimHead& head) : head_(head) {}
@@ -45,11 +48,15 @@ class SimProjector final : public hal::Projector {
  private:
   int DoWidth() const override;
   int DoHeight() const override;
+  int DoCapacity() const override;
   Status DoLoadPatterns(std::span<const Gray8> patterns) override;
   Status DoSelect(hal::Illumination what, int index) override;
+  Status DoWaitReady(hal::TimeNs deadline) override;
   SimHead& head_;
 };
 
+// kQueueDepth buffers, lent by Acquire. With nothing queued, Acquire waits
+// on the head's clock until the deadline, as a driver would.
 class SimCamera final : public hal::StereoCamera {
  public:
   explicit SimCamera(SimHead& head) : head_(head) {}
@@ -59,7 +66,11 @@ class SimCamera final : public hal::StereoCamera {
   int DoHeight() const override;
   Status DoStart() override;
   Status DoStop() override;
-  Result<hal::FrameInfo> DoRetrieve(MutableGray8 left, MutableGray8 right, int timeout_ms) override;
+  bool DoStarted() const override;
+  Result<hal::StereoFrame> DoAcquire(hal::TimeNs deadline) override;
+  Status DoRelease(const hal::StereoFrame& frame) override;
+  int DoFlush() override;
+  hal::CameraCounters DoCounters() const override;
   SimHead& head_;
 };
 
@@ -72,6 +83,11 @@ class SimHead {
   // Renders the two cameras of an exposure concurrently (as real sensors
   // expose together). Optional; must outlive the head.
   void SetExecutor(Executor* executor) { executor_ = executor ? executor : &serial_; }
+  // The clock Acquire waits on (default: the steady clock). Must outlive the head.
+  void SetClock(hal::Clock* clock) { clock_ = clock ? clock : &steady_; }
+  // Fault injection: while stalled, triggers expose nothing (a camera that
+  // stops delivering).
+  void SetStalled(bool stalled) { stalled_ = stalled; }
 
   hal::DigitalOut& camera_trigger() { return trigger_; }
   hal::Projector& projector() { return projector_; }
@@ -113,6 +129,7 @@ class SimHead {
   struct Slot {
     Image<std::uint8_t> left, right;
     hal::FrameInfo info;
+    bool lent = false;
   };
 
   void TraceCamera(int cam);
@@ -134,6 +151,10 @@ class SimHead {
   Image<float> render_[2], blur_tmp_[2];
   SerialExecutor serial_;
   Executor* executor_ = &serial_;
+  hal::SteadyClock steady_;
+  hal::Clock* clock_ = &steady_;
+  bool stalled_ = false;
+  hal::CameraCounters counters_;
   Slot* exposing_ = nullptr;
   std::uint32_t exposing_seq_ = 0;
   std::unique_ptr<float[]> gauss_table_;
@@ -143,7 +164,9 @@ class SimHead {
   hal::Illumination selected_ = hal::Illumination::kDark;
   int selected_index_ = 0;
   bool started_ = false;
-  std::array<Slot, kQueueDepth> queue_;
+  std::array<Slot, kQueueDepth> slots_;
+  // Queued (delivered, not yet acquired) slots in arrival order.
+  std::array<int, kQueueDepth> queue_{};
   int queue_head_ = 0, queue_size_ = 0;
   std::uint32_t sequence_ = 0, dropped_ = 0, ignored_triggers_ = 0;
   bool configured_ = false;

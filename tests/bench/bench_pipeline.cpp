@@ -12,11 +12,14 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
-#include "firmware/config_files.h"
-#include "firmware/sim_system.h"
-#include "firmware/thread_pool.h"
+#include "firmware/config/config_files.h"
+#include "firmware/targets/sim/sim_files.h"
+#include "firmware/targets/sim/sim_target.h"
+#include "firmware/engine/thread_pool.h"
+#include "tools/cv_image.h"
 
 using namespace seamhead;
+using tools::AsMat;
 
 namespace {
 
@@ -32,10 +35,6 @@ double MedianMs(int reps, F&& f) {
   return t[t.size() / 2];
 }
 
-cv::Mat AsMat(Gray8 g) {
-  return cv::Mat(g.height, g.width, CV_8UC1, const_cast<std::uint8_t*>(g.data), g.stride);
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -49,8 +48,10 @@ int main(int argc, char** argv) {
     return 1;
   }
   config->patterns.levels = 4;  // 8 pattern frames
-  fw::SimSystem sys;
-  if (Status s = sys.Configure(*rig, *scene, *config); !s.ok()) {
+  fw::ScanConfig cfg = *config;
+  cfg.keep_raw_frames = true;  // the benchmark rectifies raw frames itself
+  fw::SimTarget sys;
+  if (Status s = sys.Configure(*rig, *scene, cfg); !s.ok()) {
     std::fprintf(stderr, "bench: %s\n", s.message());
     return 1;
   }

@@ -1,0 +1,18 @@
+# The lowest layer: the vocabulary every layer speaks. Depends on nothing.
+add_library(seamhead_core STATIC
+  core/status.cpp
+  core/thread_role.cpp)
+target_include_directories(seamhead_core PUBLIC ${PROJECT_SOURCE_DIR})
+
+# Pure algorithms: Eigen and the core only. No I/O, no HAL, no OpenCV.
+add_library(seamhead_algo STATIC
+  camera_model.cpp
+  geometry.cpp
+  patterns.cpp
+  rectify.cpp
+  stereo_rectify.cpp
+  sssd.cpp
+  speckle.cpp
+  triangulate.cpp
+  rigid_fit.cpp)
+target_link_libraries(seamhead_algo PUBLIC seamhead_core Eigen3::Eigen)

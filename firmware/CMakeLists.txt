@@ -1,0 +1,32 @@
+# What runs on the head. No OpenCV here, ever (a suite test checks the
+# executable's libraries).
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+# Scan engine, measurement pipeline, worker pool.
+add_library(seamhead_fw STATIC
+  engine/frame_plan.cpp
+  engine/scan_engine.cpp
+  engine/thread_pool.cpp
+  pipeline/measurement.cpp)
+target_link_libraries(seamhead_fw PUBLIC seamhead_algo seamhead_hal Threads::Threads)
+
+# Reading the head's files (start-up only): YAML with file, key and line in errors.
+add_library(seamhead_fw_config STATIC
+  config/yaml_reader.cpp
+  config/config_files.cpp
+  head/head_config.cpp)
+target_link_libraries(seamhead_fw_config PUBLIC seamhead_fw yaml-cpp)
+
+# The result model's serialisation, shared by the head and the host tools.
+add_library(seamhead_result STATIC result/result_json.cpp result/ply.cpp)
+target_link_libraries(seamhead_result PUBLIC seamhead_fw nlohmann_json::nlohmann_json)
+
+# Composition root of the simulated head.
+add_library(seamhead_target_sim STATIC targets/sim/sim_target.cpp targets/sim/sim_files.cpp)
+target_link_libraries(seamhead_target_sim PUBLIC seamhead_fw seamhead_fw_config seamhead_hal_sim)
+
+# The head's executable.
+add_executable(seamhead-head head/main.cpp)
+target_link_libraries(seamhead-head PRIVATE seamhead_target_sim seamhead_result seamhead_comms)
+target_compile_definitions(seamhead-head PRIVATE SEAMHEAD_VERSION="${PROJECT_VERSION}")

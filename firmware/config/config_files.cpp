@@ -1,0 +1,145 @@
+#include "firmware/config/config_files.h"
+
+#include <cmath>
+
+#include "algo/geometry.h"
+#include "config/limits.h"
+#include "hal/digital_io.h"
+
+namespace seamhead::fw {
+namespace {
+
+// A 4x4 rigid transform: rotation block, translation, last row 0 0 0 1.
+Result<Eigen::Matrix4d> ReadRigid(const YamlNode& root, const char* key) {
+  SH_ASSIGN_OR_RETURN(Eigen::MatrixXd X, root.Matrix(key, 4, 4));
+  if (!IsRigid(Eigen::Matrix4d(X)))
+    return root.Error(key, "is not a rigid transform (rotation + translation, last row 0 0 0 1)");
+  return Eigen::Matrix4d(X);
+}
+
+}  // namespace
+
+Result<ScanConfig> LoadScanConfig(const std::string& path) {
+  SH_ASSIGN_OR_RETURN(YamlFile file, YamlFile::Load(path));
+  return ReadScanConfig(file.root(), path);
+}
+
+Result<ScanConfig> ReadScanConfig(const YamlNode& root, const std::string& path) {
+  ScanConfig c;
+  if (root.Has("patterns")) {
+    SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("patterns"));
+    SH_ASSIGN_OR_RETURN(c.patterns.levels, p.Integer("levels", c.patterns.levels));
+    SH_ASSIGN_OR_RETURN(c.patterns.coarsest_period_px,
+                        p.Number("coarsest_period_px", c.patterns.coarsest_period_px));
+    if (Status s = ValidateSawtooth(c.patterns); !s.ok()) return s.WithContext("%s: ", path.c_str());
+  }
+  if (root.Has("capture")) {
+    SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("capture"));
+    SH_ASSIGN_OR_RETURN(c.capture_uniform, p.Boolean("uniform", c.capture_uniform));
+    SH_ASSIGN_OR_RETURN(c.capture_dark, p.Boolean("dark", c.capture_dark));
+    SH_ASSIGN_OR_RETURN(c.frame_timeout_ms, p.Integer("frame_timeout_ms", c.frame_timeout_ms));
+    if (c.frame_timeout_ms <= 0) return p.Error("frame_timeout_ms", "must be positive");
+    SH_ASSIGN_OR_RETURN(int pulse, p.Integer("trigger_pulse_us", static_cast<int>(c.trigger_pulse_us)));
+    if (pulse < 1 || pulse > static_cast<int>(hal::DigitalOut::kMaxPulseUs))
+      return p.Error("trigger_pulse_us", "must be within 1..1000000");
+    c.trigger_pulse_us = static_cast<std::uint32_t>(pulse);
+  }
+  if (root.Has("matcher")) {
+    SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("matcher"));
+    SssdConfig& m = c.matcher;
+    SH_ASSIGN_OR_RETURN(m.window_radius, p.Integer("window_radius", m.window_radius));
+    SH_ASSIGN_OR_RETURN(m.min_swing_dn, p.Integer("min_swing_dn", m.min_swing_dn));
+    SH_ASSIGN_OR_RETURN(m.saturation_dn, p.Integer("saturation_dn", m.saturation_dn));
+    SH_ASSIGN_OR_RETURN(m.lr_tolerance_px, p.Integer("lr_tolerance_px", m.lr_tolerance_px));
+    SH_ASSIGN_OR_RETURN(m.min_correlation, p.Number("min_correlation", m.min_correlation));
+    SH_ASSIGN_OR_RETURN(m.uniqueness_percent, p.Number("uniqueness_percent", m.uniqueness_percent));
+    SH_ASSIGN_OR_RETURN(m.normalize_radius, p.Integer("normalize_radius", m.normalize_radius));
+    if (m.normalize_radius < -1 || m.normalize_radius > limits::kMaxWindowRadius)
+      return p.Error("normalize_radius", "must be -1 (per pixel) or within 0..5");
+    if (m.min_correlation < -1 || m.min_correlation > 1)
+      return p.Error("min_correlation", "must be within -1..1");
+    if (m.uniqueness_percent < 0 || m.uniqueness_percent > 100)
+      return p.Error("uniqueness_percent", "must be within 0..100");
+    if (m.window_radius < 0 || m.window_radius > limits::kMaxWindowRadius)
+      return p.Error("window_radius", "must be within 0..5");
+    if (m.saturation_dn < 1 || m.saturation_dn > 256)
+      return p.Error("saturation_dn", "must be within 1..256");
+  }
+  if (root.Has("working_range_mm")) {
+    SH_ASSIGN_OR_RETURN(std::vector<double> r, root.Numbers("working_range_mm", 2));
+    c.near_mm = r[0];
+    c.far_mm = r[1];
+    if (!(r[0] > 0 && r[1] > r[0]))
+      return root.Error("working_range_mm", "must be [near, far] with 0 < near < far");
+  }
+  if (root.Has("filter")) {
+    SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("filter"));
+    SH_ASSIGN_OR_RETURN(c.speckle_min_region_px, p.Integer("speckle_min_region_px", c.speckle_min_region_px));
+    SH_ASSIGN_OR_RETURN(c.speckle_max_step_px, p.Number("speckle_max_step_px", c.speckle_max_step_px));
+    if (c.speckle_min_region_px < 0) return p.Error("speckle_min_region_px", "must be 0 (off) or positive");
+    if (c.speckle_max_step_px <= 0) return p.Error("speckle_max_step_px", "must be positive");
+  }
+  if (root.Has("rectify")) {
+    SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("rectify"));
+    SH_ASSIGN_OR_RETURN(c.rectify_alpha, p.Number("alpha", c.rectify_alpha));
+    if (c.rectify_alpha < -1 || c.rectify_alpha > 1) return p.Error("alpha", "must be -1 or within 0..1");
+  }
+  return c;
+}
+
+Result<StereoCalibration> LoadCalibration(const std::string& path) {
+  SH_ASSIGN_OR_RETURN(YamlFile file, YamlFile::Load(path));
+  const YamlNode root = file.root();
+  StereoCalibration c;
+  SH_ASSIGN_OR_RETURN(c.width, root.Integer("image_width"));
+  SH_ASSIGN_OR_RETURN(c.height, root.Integer("image_height"));
+  if (c.width < 16 || c.height < 16 || c.width > limits::kMaxImageWidth || c.height > limits::kMaxImageHeight)
+    return root.Error("image_width", "gives an image size outside 16..2048 px");
+  CameraModel* cams[2] = {&c.left, &c.right};
+  const char* mk[2] = {"M1", "M2"};
+  const char* dk[2] = {"D1", "D2"};
+  for (int i = 0; i < 2; ++i) {
+    SH_ASSIGN_OR_RETURN(Eigen::MatrixXd M, root.Matrix(mk[i], 3, 3));
+    if (M(0, 0) <= 0 || M(1, 1) <= 0 || M(2, 2) != 1.0)
+      return root.Error(mk[i], "is not a camera matrix (fx, fy > 0, last row 0 0 1)");
+    CameraModel& m = *cams[i];
+    m.width = c.width;
+    m.height = c.height;
+    m.fx = M(0, 0);
+    m.fy = M(1, 1);
+    m.cx = M(0, 2);
+    m.cy = M(1, 2);
+    // D may be 1x4, 1x5, 5x1 ...: accept 5 coefficients in any vector shape.
+    SH_ASSIGN_OR_RETURN(YamlNode dn, root.Child(dk[i]));
+    SH_ASSIGN_OR_RETURN(int rows, dn.Integer("rows"));
+    SH_ASSIGN_OR_RETURN(int cols, dn.Integer("cols"));
+    if (rows * cols < 4 || rows * cols > 14 || (rows != 1 && cols != 1))
+      return root.Error(dk[i], "must be a vector of 4, 5 or more distortion coefficients");
+    SH_ASSIGN_OR_RETURN(std::vector<double> d, dn.Numbers("data", rows * cols));
+    if (rows * cols > 5) {
+      for (int k = 5; k < rows * cols; ++k)
+        if (d[k] != 0) return root.Error(dk[i], "uses rational/prism terms, which are not supported");
+    }
+    m.k1 = d[0];
+    m.k2 = d[1];
+    m.p1 = d[2];
+    m.p2 = d[3];
+    m.k3 = rows * cols >= 5 ? d[4] : 0;
+  }
+  SH_ASSIGN_OR_RETURN(Eigen::MatrixXd R, root.Matrix("R", 3, 3));
+  if (!IsRotation(R)) return root.Error("R", "is not a rotation matrix");
+  c.R = R;
+  SH_ASSIGN_OR_RETURN(Eigen::MatrixXd T, root.Matrix("T", 3, 1));
+  c.T = T;
+  if (c.T.norm() < 1.0) return root.Error("T", "is shorter than 1 mm: T must be in mm");
+  if (root.Has("T_robot_cam")) {
+    SH_ASSIGN_OR_RETURN(c.robot_from_cam, ReadRigid(root, "T_robot_cam"));
+  }
+  if (root.Has("T_flange_cam")) {
+    SH_ASSIGN_OR_RETURN(c.flange_from_cam, ReadRigid(root, "T_flange_cam"));
+    c.has_flange_from_cam = true;
+  }
+  return c;
+}
+
+}  // namespace seamhead::fw

@@ -1,0 +1,58 @@
+// The head's one configuration file (head.yaml): which backend stands behind
+// the HAL, its devices, the calibration, the scan configuration (a file or
+// inline) and the working range. Format: docs/config.md ("Head
+// configuration") and, for the Linux devices, docs/linux-backends.md.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "algo/core/status.h"
+#include "firmware/engine/scan_config.h"
+#include "hal/linux/gpio_projector.h"
+#include "hal/linux/gpiod_line.h"
+#include "hal/linux/v4l2_camera.h"
+
+namespace seamhead::fw {
+
+// A DLP on two GPIO wires (docs/linux-backends.md). Its stored sequence is
+// not configured: the flash must hold the scan's frames in capture order
+// (the target sets GpioProjectorConfig::sequence from the frame plan).
+struct DlpWiring {
+  linux_hal::GpioProjectorConfig dlp;
+  linux_hal::GpioLineConfig advance, strobe;
+};
+
+// backend v4l2: the devices of a real head behind hal/linux. An empty
+// optional is `none` in the file: the null device stands in its place.
+struct LinuxDevicesConfig {
+  linux_hal::V4l2CameraConfig camera;
+  std::optional<linux_hal::GpioLineConfig> trigger;       // none: free-running cameras
+  std::optional<linux_hal::GpioLineConfig> scan_request;  // none: scans on command only
+  std::uint32_t scan_request_debounce_us = 0;
+  std::optional<DlpWiring> projector;  // none: no projector (the null projector, always ready)
+};
+
+struct HeadConfig {
+  enum class Backend { kSim, kV4l2 };
+  std::string file;  // where it was read from
+  Backend backend = Backend::kSim;
+  // backend sim: the simulated rig and scene (paths resolved against the file)
+  std::string sim_rig, sim_scene;
+  // backend v4l2: cameras, lines and projector
+  LinuxDevicesConfig linux_devices;
+  // "rig-truth" (backend sim only) or the path of a calib.yaml
+  bool calibration_is_rig_truth = false;
+  std::string calibration;
+  std::string scan_file;  // empty when the scan keys are inline
+  ScanConfig scan;
+  int threads = 0;  // worker threads, 0: one per core
+};
+
+const char* BackendName(HeadConfig::Backend backend);
+
+// Reads and checks the file; errors name file, line and key. Opens no device.
+Result<HeadConfig> LoadHeadConfig(const std::string& path);
+
+}  // namespace seamhead::fw

@@ -1,0 +1,72 @@
+// The measurement pipeline: what the head computes from the rectified
+// frames of one scan — normalized SSSD matching, speckle filter, disparity
+// -> points in the robot frame (and, as they arrive, the workpiece and seam
+// models). Configure() allocates every buffer; Run() allocates nothing.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <span>
+
+#include "algo/calibration.h"
+#include "algo/core/executor.h"
+#include "algo/core/image.h"
+#include "algo/speckle.h"
+#include "algo/sssd.h"
+#include "algo/triangulate.h"
+#include "firmware/engine/scan_config.h"
+#include "hal/clock.h"
+
+namespace seamhead::fw {
+
+// Called after each stage with its name and duration (ms). May be null.
+using ProgressFn = void (*)(void* context, const char* stage, double ms);
+
+class MeasurementPipeline {
+ public:
+  // Images of width x height, `pattern_frames` pattern pairs per scan;
+  // robot_from_rect maps the rectified left camera frame to the robot frame.
+  Status Configure(const Rectification& rect, const Eigen::Matrix4d& robot_from_rect, int width, int height,
+                   int pattern_frames, const ScanConfig& config, Executor* executor, hal::Clock* clock);
+  // left[t], right[t]: rectified pattern frames; gray: the rectified left
+  // image whose intensity colours the points. Fills the report's match,
+  // filter and triangulate figures. No allocation.
+  Status Run(std::span<const Gray8> left, std::span<const Gray8> right, Gray8 gray, ScanReport* report);
+
+  // Where the points go (rectified left camera -> robot), e.g. after a new
+  // flange pose. Does not allocate.
+  void SetRobotFromRect(const Eigen::Matrix4d& robot_from_rect) { robot_from_rect_ = robot_from_rect; }
+  void SetProgress(ProgressFn fn, void* context) {
+    progress_ = fn;
+    progress_ctx_ = context;
+  }
+
+  ImageView<const float> disparity() const { return disparity_.view(); }
+  const PointBuffer& points() const { return points_; }
+  const SssdConfig& matcher_config() const { return matcher_.config(); }
+  const Eigen::Matrix4d& robot_from_rect() const { return robot_from_rect_; }
+
+ private:
+  double Stage(const char* name, hal::TimeNs since);
+
+  ScanConfig config_;
+  Rectification rect_;
+  Eigen::Matrix4d robot_from_rect_ = Eigen::Matrix4d::Identity();
+  Executor* executor_ = nullptr;
+  hal::Clock* clock_ = nullptr;
+  SssdMatcher matcher_;
+  SpeckleFilter speckle_;
+  Image<float> disparity_;
+  std::unique_ptr<float[]> xyz_;
+  std::unique_ptr<std::uint8_t[]> gray_;
+  std::unique_ptr<std::int32_t[]> pixel_;
+  PointBuffer points_;
+  ProgressFn progress_ = nullptr;
+  void* progress_ctx_ = nullptr;
+};
+
+// Disparity search window implied by a working range (depth in mm).
+Status DisparityRange(const Rectification& rect, double near_mm, double far_mm, int* min_disparity,
+                      int* num_disparities);
+
+}  // namespace seamhead::fw

@@ -1,0 +1,29 @@
+// The result of one scan as JSON (result.json; schema in docs/result.md):
+// what the head serves to the controller link and the operator page and
+// what the host tools write. Built after the scan, off the scan path (it
+// allocates). Strings are escaped by the JSON library, whatever a file or
+// directory is called.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "algo/core/status.h"
+#include "firmware/engine/scan_engine.h"
+
+namespace seamhead::fw {
+
+using Json = nlohmann::ordered_json;
+
+// scan_id, source, timings_ms, counts, image size, disparity range, match
+// statistics and units. `source` says where the frames came from
+// ("sim:<scene>", "replay:<dir>", "v4l2", ...).
+Json ResultJson(const ScanReport& report, const ScanEngine& engine, const std::string& source);
+
+// Creates `dir` and its parents (an existing directory is fine).
+Status MakeDirectory(const std::string& dir);
+
+// Writes `json` pretty-printed, ending in a newline.
+Status WriteJsonFile(const std::string& path, const Json& json);
+
+}  // namespace seamhead::fw

@@ -1,0 +1,373 @@
+// Spacetime matcher on synthetic sequences with exactly known disparity.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <cstring>
+#include <random>
+#include <thread>
+#include <vector>
+
+#include "algo/core/executor.h"
+#include "algo/sssd.h"
+#include "config/limits.h"
+
+namespace seamhead {
+namespace {
+
+constexpr int kW = 320, kH = 96;
+
+// A band-limited random texture per frame: sum of sinusoids along x, slowly
+// varying along y. Continuous in x, so any subpixel shift is exact.
+struct Texture {
+  struct Wave {
+    double kx, ky, phase, amp;
+  };
+  std::vector<std::vector<Wave>> frames;
+  Texture(int n, unsigned seed, double min_period = 6, double max_period = 120) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0, 1);
+    frames.resize(n);
+    for (auto& f : frames)
+      for (int k = 0; k < 6; ++k)
+        f.push_back({2 * M_PI / (min_period + (max_period - min_period) * u(rng)),
+                     2 * M_PI / (200 + 400 * u(rng)), 2 * M_PI * u(rng), 0.5 + u(rng)});
+  }
+  double operator()(int t, double x, double y) const {
+    double s = 0, a = 0;
+    for (const Wave& w : frames[t]) {
+      s += w.amp * std::sin(w.kx * x + w.ky * y + w.phase);
+      a += w.amp;
+    }
+    return 128 + 90 * s / a;
+  }
+};
+
+struct Sequence {
+  int n;
+  std::vector<std::vector<std::uint8_t>> left, right;
+  std::vector<Gray8> lv, rv;
+  explicit Sequence(int frames) : n(frames), left(frames, std::vector<std::uint8_t>(kW * kH)), right(left) {}
+  void Views() {
+    lv.clear();
+    rv.clear();
+    for (int t = 0; t < n; ++t) {
+      lv.push_back({left[t].data(), kW, kH, kW});
+      rv.push_back({right[t].data(), kW, kH, kW});
+    }
+  }
+  // left(x) = f(x), right(x) = gain * f(x + d) + offset
+  void Fill(const std::function<double(int, double, double)>& f, double d, double gain = 1,
+            double offset = 0) {
+    std::mt19937 rng(3);
+    std::normal_distribution<double> noise(0, 1.0);
+    for (int t = 0; t < n; ++t)
+      for (int y = 0; y < kH; ++y)
+        for (int x = 0; x < kW; ++x) {
+          left[t][y * kW + x] =
+              static_cast<std::uint8_t>(std::clamp(std::lround(f(t, x, y) + noise(rng)), 0L, 255L));
+          right[t][y * kW + x] = static_cast<std::uint8_t>(
+              std::clamp(std::lround(gain * f(t, x + d, y) + offset + noise(rng)), 0L, 255L));
+        }
+    Views();
+  }
+};
+
+struct MatchRun {
+  std::vector<float> disp = std::vector<float>(kW * kH);
+  MatchStats stats;
+  Status status;
+};
+
+MatchRun Match(Sequence& s, SssdConfig c) {
+  SssdMatcher m;
+  MatchRun r;
+  r.status = m.Configure(kW, kH, s.n, c);
+  if (!r.status.ok()) return r;
+  r.status = m.Match(s.lv, s.rv, {r.disp.data(), kW, kH, kW}, &r.stats);
+  return r;
+}
+
+// Fraction of interior pixels valid, and the largest |error| among them.
+void Check(const MatchRun& r, double truth, double* valid, double* max_err, double* rms) {
+  int n = 0, ok = 0;
+  double worst = 0, s2 = 0;
+  for (int y = 4; y < kH - 4; ++y)
+    for (int x = 80; x < kW - 8; ++x) {
+      ++n;
+      const float d = r.disp[y * kW + x];
+      if (!IsValidDisparity(d)) continue;
+      ++ok;
+      worst = std::max(worst, std::abs(d - truth));
+      s2 += (d - truth) * (d - truth);
+    }
+  *valid = static_cast<double>(ok) / n;
+  *max_err = worst;
+  *rms = ok ? std::sqrt(s2 / ok) : 1e9;
+}
+
+TEST(Sssd, RecoversSubpixelDisparityOfRandomTexture) {
+  // Noise sigma 1 DN in both images. The Cramer-Rao bound for this texture
+  // and a 5x5x8 window is about 0.04 px; the parabola reaches it at half
+  // pixels and about 1.7x of it at whole pixels.
+  Texture tex(8, 1);
+  for (double d : {20.0, 20.25, 20.5, 31.8}) {
+    Sequence s(8);
+    s.Fill([&](int t, double x, double y) { return tex(t, x, y); }, d);
+    SssdConfig c;
+    c.min_disparity = 10;
+    c.num_disparities = 40;
+    const MatchRun r = Match(s, c);
+    ASSERT_TRUE(r.status.ok()) << r.status.message();
+    double valid, worst, rms;
+    Check(r, d, &valid, &worst, &rms);
+    EXPECT_GT(valid, 0.98) << "d=" << d;
+    EXPECT_LT(rms, 0.08) << "d=" << d;
+    EXPECT_LT(worst, 0.5) << "d=" << d;
+  }
+}
+
+TEST(Sssd, NormalizationCancelsGainAndOffsetBetweenCameras) {
+  Texture tex(8, 2);
+  Sequence s(8);
+  s.Fill([&](int t, double x, double y) { return 0.8 * (tex(t, x, y) - 128) + 128; }, 17.4, 0.55, 35);
+  SssdConfig c;
+  c.min_disparity = 0;
+  c.num_disparities = 48;
+  const MatchRun r = Match(s, c);
+  ASSERT_TRUE(r.status.ok());
+  double valid, worst, rms;
+  Check(r, 17.4, &valid, &worst, &rms);
+  EXPECT_GT(valid, 0.98);
+  EXPECT_LT(rms, 0.09);
+}
+
+TEST(Sssd, NegativeDisparitiesOfVergedRigs) {
+  Texture tex(8, 3);
+  Sequence s(8);
+  s.Fill([&](int t, double x, double y) { return tex(t, x, y); }, -12.6);
+  SssdConfig c;
+  c.min_disparity = -30;
+  c.num_disparities = 40;
+  const MatchRun r = Match(s, c);
+  ASSERT_TRUE(r.status.ok());
+  double valid, worst, rms;
+  // Interior check region must be fully matchable: right x = x + 12.6.
+  int n = 0, ok = 0;
+  double s2 = 0;
+  for (int y = 4; y < kH - 4; ++y)
+    for (int x = 8; x < kW - 30; ++x) {
+      ++n;
+      const float d = r.disp[y * kW + x];
+      if (!IsValidDisparity(d)) continue;
+      ++ok;
+      s2 += (d + 12.6) * (d + 12.6);
+    }
+  valid = static_cast<double>(ok) / n;
+  rms = std::sqrt(s2 / std::max(ok, 1));
+  (void)worst;
+  EXPECT_GT(valid, 0.98);
+  EXPECT_LT(rms, 0.08);
+}
+
+TEST(Sssd, WorksForPhaseShiftAndBinaryStripePatterns) {
+  // Phase-shifted sinusoids at three periods: nothing saw-tooth about them.
+  auto phase = [](int t, double x, double) {
+    const double periods[3] = {97.0, 31.0, 11.0};
+    const int level = t / 4, step = t % 4;
+    return 128 + 100 * std::cos(2 * M_PI * x / periods[level] + step * M_PI / 2);
+  };
+  // Random binary stripes (smoothed by a small "optical" blur).
+  std::mt19937 rng(11);
+  std::vector<std::vector<int>> bits(10, std::vector<int>(2000));
+  for (auto& b : bits)
+    for (auto& v : b) v = static_cast<int>(rng() & 1);
+  auto stripes = [&](int t, double x, double) {
+    const double u = (x + 500) / 3.0;  // stripes 3 px wide
+    double acc = 0, wsum = 0;
+    for (int k = -6; k <= 6; ++k) {
+      const double xs = u + k * 0.125;
+      const double w = std::exp(-0.5 * (k * 0.125 * 3) * (k * 0.125 * 3) / (0.9 * 0.9));
+      acc += w * bits[t][static_cast<int>(std::floor(xs))];
+      wsum += w;
+    }
+    return 40 + 170 * acc / wsum;
+  };
+  struct Case {
+    const char* name;
+    std::function<double(int, double, double)> f;
+    int frames;
+    double tol;
+  };
+  for (const Case& k : {Case{"phase shift", phase, 12, 0.05}, Case{"binary stripes", stripes, 10, 0.2}}) {
+    Sequence s(k.frames);
+    s.Fill(k.f, 23.3);
+    SssdConfig c;
+    c.min_disparity = 5;
+    c.num_disparities = 40;
+    const MatchRun r = Match(s, c);
+    ASSERT_TRUE(r.status.ok());
+    double valid, worst, rms;
+    Check(r, 23.3, &valid, &worst, &rms);
+    EXPECT_GT(valid, 0.9) << k.name;
+    EXPECT_LT(rms, k.tol) << k.name;
+  }
+}
+
+TEST(Sssd, RejectsUnlitAndSaturatedPixels) {
+  Texture tex(8, 4);
+  Sequence s(8);
+  s.Fill(
+      [&](int t, double x, double y) {
+        if (x >= 150 && x < 190) return 60.0;                               // shadow: no temporal swing
+        if (x >= 230 && x < 260) return t % 3 == 0 ? 255.0 : tex(t, x, y);  // clipped highlights
+        return tex(t, x, y);
+      },
+      0.0);
+  SssdConfig c;
+  c.min_disparity = -10;
+  c.num_disparities = 30;
+  const MatchRun r = Match(s, c);
+  ASSERT_TRUE(r.status.ok());
+  for (int y = 4; y < kH - 4; ++y) {
+    for (int x = 152; x < 188; ++x) EXPECT_FALSE(IsValidDisparity(r.disp[y * kW + x])) << x << "," << y;
+    for (int x = 232; x < 258; ++x) EXPECT_FALSE(IsValidDisparity(r.disp[y * kW + x])) << x << "," << y;
+  }
+  EXPECT_GT(r.stats.unlit, 40 * 80);
+  EXPECT_GT(r.stats.saturated, 30 * 80);
+}
+
+TEST(Sssd, LeftRightCheckRemovesOccludedBackground) {
+  // Foreground band at disparity 30 in front of background at 10.
+  Texture bg(8, 5), fg(8, 6);
+  const int f0 = 150, f1 = 210;
+  Sequence s(8);
+  for (int t = 0; t < 8; ++t)
+    for (int y = 0; y < kH; ++y)
+      for (int x = 0; x < kW; ++x) {
+        const double l = (x >= f0 && x < f1) ? fg(t, x, y) : bg(t, x, y);
+        const double xr_fg = x + 30;  // right pixel x sees left foreground at x + 30
+        const double r = (xr_fg >= f0 && xr_fg < f1) ? fg(t, xr_fg, y) : bg(t, x + 10, y);
+        s.left[t][y * kW + x] = static_cast<std::uint8_t>(std::lround(l));
+        s.right[t][y * kW + x] = static_cast<std::uint8_t>(std::lround(r));
+      }
+  s.Views();
+  SssdConfig c;
+  c.min_disparity = 0;
+  c.num_disparities = 40;
+  const MatchRun r = Match(s, c);
+  ASSERT_TRUE(r.status.ok());
+  // Left background pixels x in [f1, f1 + 20) have their match hidden behind
+  // the foreground in the right image.
+  int occluded = 0, wrongly_valid = 0, fg_ok = 0, fg_n = 0;
+  for (int y = 4; y < kH - 4; ++y) {
+    for (int x = f1 + 3; x < f1 + 17; ++x) {
+      ++occluded;
+      const float d = r.disp[y * kW + x];
+      if (IsValidDisparity(d) && std::abs(d - 10) > 0.5) ++wrongly_valid;
+    }
+    for (int x = f0 + 3; x < f1 - 3; ++x) {
+      ++fg_n;
+      fg_ok += IsValidDisparity(r.disp[y * kW + x]) && std::abs(r.disp[y * kW + x] - 30) < 0.25;
+    }
+  }
+  EXPECT_LT(wrongly_valid, occluded / 20) << "occluded pixels given a wrong disparity";
+  EXPECT_GT(fg_ok, fg_n * 90 / 100);
+  EXPECT_GT(r.stats.lr_rejected + r.stats.weak_rejected, 0);
+}
+
+TEST(Sssd, RefusesMismatchedInputs) {
+  Texture tex(4, 7);
+  Sequence s(4);
+  s.Fill([&](int t, double x, double y) { return tex(t, x, y); }, 5);
+  SssdMatcher m;
+  SssdConfig c;
+  c.num_disparities = 20;
+  ASSERT_TRUE(m.Configure(kW, kH, 4, c).ok());
+  std::vector<float> d(kW * kH);
+  std::vector<Gray8> three(s.rv.begin(), s.rv.begin() + 3);
+  const Status st = m.Match(s.lv, three, {d.data(), kW, kH, kW}, nullptr);
+  EXPECT_EQ(st.code(), Code::kInvalidArgument);
+  EXPECT_NE(std::string(st.message()).find("4 left frames but 3 right"), std::string::npos) << st.message();
+  std::vector<Gray8> small = s.rv;
+  small[2].width = kW - 1;
+  EXPECT_EQ(m.Match(s.lv, small, {d.data(), kW, kH, kW}, nullptr).code(), Code::kInvalidArgument);
+  EXPECT_EQ(m.Configure(kW, kH, 4, SssdConfig{9, 0, 20}).code(), Code::kOutOfRange);  // window too big
+  EXPECT_EQ(m.Configure(kW, kH, limits::kMaxPatternFrames + 1, c).code(), Code::kOutOfRange);
+}
+
+// The kernels and the banded, threaded matcher must give the same disparity
+// to the bit: the scalar kernel is what a head without SSE2/AVX2 (an ARM
+// head) runs, and it is forced here on x86.
+struct TwoThreads final : Executor {
+  void Run(int count, void (*fn)(void*, int), void* ctx) override {
+    std::thread t([&] {
+      for (int i = 1; i < count; i += 2) fn(ctx, i);
+    });
+    for (int i = 0; i < count; i += 2) fn(ctx, i);
+    t.join();
+  }
+  int concurrency() const override { return 2; }
+};
+
+MatchRun MatchWith(Sequence& s, SssdConfig c, int bands, Executor* ex) {
+  SssdMatcher m;
+  MatchRun r;
+  r.status = m.Configure(kW, kH, s.n, c, bands);
+  if (!r.status.ok()) return r;
+  EXPECT_EQ(m.kernel() == SssdKernel::kAuto, false);
+  r.status = m.Match(s.lv, s.rv, {r.disp.data(), kW, kH, kW}, &r.stats, ex);
+  return r;
+}
+
+bool SameBits(const MatchRun& a, const MatchRun& b, int* differing) {
+  *differing = 0;
+  for (std::size_t i = 0; i < a.disp.size(); ++i) *differing += std::memcmp(&a.disp[i], &b.disp[i], 4) != 0;
+  return *differing == 0 && a.stats.valid == b.stats.valid && a.stats.lr_rejected == b.stats.lr_rejected;
+}
+
+TEST(Sssd, EveryKernelGivesTheSameDisparityBitForBit) {
+  Texture tex(8, 11);
+  Sequence s(8);
+  s.Fill([&](int t, double x, double y) { return tex(t, x, y); }, 23.37, 0.9, 6);
+  SssdConfig c;
+  c.min_disparity = 5;
+  c.num_disparities = 48;
+  c.kernel = SssdKernel::kScalar;
+  const MatchRun scalar = MatchWith(s, c, 1, nullptr);
+  ASSERT_TRUE(scalar.status.ok()) << scalar.status.message();
+  ASSERT_GT(scalar.stats.valid, kW * kH / 2);
+  for (SssdKernel k : {SssdKernel::kSse2, SssdKernel::kAvx2, SssdKernel::kAuto}) {
+    c.kernel = k;
+    const MatchRun other = MatchWith(s, c, 1, nullptr);
+    if (other.status.code() == Code::kUnavailable) {
+      std::printf("kernel %s not on this CPU: %s\n", SssdKernelName(k), other.status.message());
+      continue;
+    }
+    ASSERT_TRUE(other.status.ok()) << other.status.message();
+    int differing = 0;
+    EXPECT_TRUE(SameBits(scalar, other, &differing))
+        << SssdKernelName(k) << " differs from the scalar kernel at " << differing << " pixels";
+  }
+}
+
+TEST(Sssd, ThreadedBandsGiveTheSameDisparityAsOneThread) {
+  Texture tex(8, 12);
+  Sequence s(8);
+  s.Fill([&](int t, double x, double y) { return tex(t, x, y); }, 19.61);
+  SssdConfig c;
+  c.min_disparity = 5;
+  c.num_disparities = 40;
+  const MatchRun one = MatchWith(s, c, 1, nullptr);
+  ASSERT_TRUE(one.status.ok()) << one.status.message();
+  TwoThreads two;
+  for (int bands : {2, 5, 8}) {
+    const MatchRun many = MatchWith(s, c, bands, &two);
+    ASSERT_TRUE(many.status.ok()) << many.status.message();
+    int differing = 0;
+    EXPECT_TRUE(SameBits(one, many, &differing)) << bands << " bands on 2 threads: " << differing << " pixels differ";
+  }
+}
+
+}  // namespace
+}  // namespace seamhead

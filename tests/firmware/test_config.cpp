@@ -1,0 +1,195 @@
+// Configuration and calibration files: good files load, bad ones are refused
+// with one line naming the file, the key and where possible the line.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <opencv2/core.hpp>
+
+#include "firmware/config/config_files.h"
+#include "firmware/targets/sim/sim_files.h"
+#include "tools/calibration_files.h"
+#include "algo/stereo_rectify.h"
+#include "firmware/head/head_config.h"
+#include "test_util.h"
+
+namespace seamhead {
+namespace {
+
+using test::Contains;
+const std::string kSrc = SEAMHEAD_SOURCE_DIR;
+
+TEST(Config, ShippedFilesLoad) {
+  auto rig = fw::LoadRig(kSrc + "/config/rig.yaml");
+  ASSERT_TRUE(rig.ok()) << rig.status().message();
+  EXPECT_EQ(rig->left.width, 1280);
+  EXPECT_EQ(rig->left.height, 1024);
+  EXPECT_NEAR((rig->head_from_right.translation() - rig->head_from_left.translation()).norm(), 150.0, 1e-9);
+  EXPECT_GE(rig->radiometry.read_noise_dn, 1.5);
+  EXPECT_GE(rig->radiometry.blur_sigma_px, 0.7);
+  auto config = fw::LoadScanConfig(kSrc + "/config/scan.yaml");
+  ASSERT_TRUE(config.ok()) << config.status().message();
+  for (const char* scene : {"plate", "box", "pipe"}) {
+    auto s = fw::LoadScene(kSrc + "/config/scenes/" + scene + ".yaml");
+    EXPECT_TRUE(s.ok()) << scene << ": " << s.status().message();
+  }
+}
+
+TEST(Config, MissingFileNamesIt) {
+  auto r = fw::LoadScene("/nonexistent/scene.yaml");
+  EXPECT_EQ(r.status().code(), Code::kNotFound);
+  EXPECT_TRUE(Contains(r.status().message(), "/nonexistent/scene.yaml")) << r.status().message();
+}
+
+TEST(Config, CorruptYamlGivesFileAndLine) {
+  const std::string dir = test::TempDir("corrupt");
+  const std::string p =
+      test::WriteFile(dir, "bad.yaml", "objects:\n  - type: plane\n    size_mm: [1, 2\n  bad: ]\n");
+  auto r = fw::LoadScene(p);
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), p + ":")) << r.status().message();
+  EXPECT_TRUE(Contains(r.status().message(), "corrupt YAML")) << r.status().message();
+}
+
+TEST(Config, WrongValuesNameTheKey) {
+  const std::string dir = test::TempDir("keys");
+  auto p = test::WriteFile(dir, "s.yaml", "objects:\n  - type: sphere\n    position_mm: [0, 0, 0]\n");
+  auto r = fw::LoadScene(p);
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "objects[0].type")) << r.status().message();
+  EXPECT_TRUE(Contains(r.status().message(), ":2:")) << r.status().message();
+
+  p = test::WriteFile(dir, "c.yaml", "matcher:\n  window_radius: 9\n");
+  auto c = fw::LoadScanConfig(p);
+  ASSERT_FALSE(c.ok());
+  EXPECT_TRUE(Contains(c.status().message(), "matcher.window_radius")) << c.status().message();
+
+  p = test::WriteFile(dir, "c2.yaml", "working_range_mm: [700, 500]\n");
+  c = fw::LoadScanConfig(p);
+  ASSERT_FALSE(c.ok());
+  EXPECT_TRUE(Contains(c.status().message(), "working_range_mm")) << c.status().message();
+
+  p = test::WriteFile(dir, "c3.yaml", "patterns:\n  levels: many\n");
+  c = fw::LoadScanConfig(p);
+  ASSERT_FALSE(c.ok());
+  EXPECT_TRUE(Contains(c.status().message(), "patterns.levels' is not an integer")) << c.status().message();
+}
+
+TEST(Calibration, RoundTripsAndOpenCvReadsIt) {
+  auto rig = fw::LoadRig(kSrc + "/config/rig.yaml");
+  ASSERT_TRUE(rig.ok());
+  const StereoCalibration c = sim::TrueCalibration(*rig);
+  auto rect = ComputeRectification(c, 0.0);
+  ASSERT_TRUE(rect.ok());
+  const std::string dir = test::TempDir("calib");
+  ASSERT_TRUE(tools::SaveCalibration(dir + "/calib.yaml", c, &*rect).ok());
+  auto back = fw::LoadCalibration(dir + "/calib.yaml");
+  ASSERT_TRUE(back.ok()) << back.status().message();
+  EXPECT_NEAR(back->left.fx, c.left.fx, 1e-9);
+  EXPECT_NEAR(back->right.k1, c.right.k1, 1e-12);
+  EXPECT_NEAR((back->R - c.R).norm(), 0, 1e-12);
+  EXPECT_NEAR((back->T - c.T).norm(), 0, 1e-9);
+  EXPECT_NEAR((back->robot_from_cam - c.robot_from_cam).norm(), 0, 1e-9);
+  // An independent reader: OpenCV's FileStorage.
+  cv::FileStorage fs(dir + "/calib.yaml", cv::FileStorage::READ);
+  ASSERT_TRUE(fs.isOpened());
+  cv::Mat M1, T, Q;
+  fs["M1"] >> M1;
+  fs["T"] >> T;
+  fs["Q"] >> Q;
+  EXPECT_NEAR(M1.at<double>(0, 0), c.left.fx, 1e-9);
+  EXPECT_NEAR(T.at<double>(0), c.T.x(), 1e-9);
+  EXPECT_EQ(Q.rows, 4);
+  EXPECT_EQ(static_cast<int>(fs["image_width"]), 1280);
+}
+
+TEST(Calibration, RefusesNonRotationsAndBadShapes) {
+  auto rig = fw::LoadRig(kSrc + "/config/rig.yaml");
+  ASSERT_TRUE(rig.ok());
+  StereoCalibration c = sim::TrueCalibration(*rig);
+  const std::string dir = test::TempDir("calib_bad");
+  c.R(0, 0) = 1.2;  // not orthonormal
+  ASSERT_TRUE(tools::SaveCalibration(dir + "/a.yaml", c, nullptr).ok());
+  auto r = fw::LoadCalibration(dir + "/a.yaml");
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "key 'R' is not a rotation matrix")) << r.status().message();
+  EXPECT_TRUE(Contains(r.status().message(), dir + "/a.yaml")) << r.status().message();
+
+  c = sim::TrueCalibration(*rig);
+  c.robot_from_cam(0, 1) = 0.3;
+  ASSERT_TRUE(tools::SaveCalibration(dir + "/b.yaml", c, nullptr).ok());
+  r = fw::LoadCalibration(dir + "/b.yaml");
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "T_robot_cam")) << r.status().message();
+
+  const auto p =
+      test::WriteFile(dir, "c.yaml",
+                      "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
+                      "M1: !!opencv-matrix\n   rows: 2\n   cols: 3\n   dt: d\n   data: [1, 0, 0, 0, 1, 0]\n");
+  r = fw::LoadCalibration(p);
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "key 'M1' is 2x3, expected 3x3")) << r.status().message();
+}
+
+TEST(Capture, ManifestErrorsNameTheFrame) {
+  const std::string dir = test::TempDir("manifest");
+  auto p = test::WriteFile(
+      dir, "a.yaml",
+      "frames:\n  - {left: a.png, right: b.png, role: pattern}\n  - {left: c.png, role: pattern}\n");
+  auto r = tools::LoadCaptureManifest(p);
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "frames[1]")) << r.status().message();
+  EXPECT_TRUE(Contains(r.status().message(), "left and right frame counts differ")) << r.status().message();
+
+  p = test::WriteFile(dir, "b.yaml", "frames:\n  - {left: a.png, right: b.png, role: strobe}\n");
+  r = tools::LoadCaptureManifest(p);
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(Contains(r.status().message(), "frames[0].role' is 'strobe'")) << r.status().message();
+}
+
+TEST(Config, HeadConfigurationLoadsAndResolvesPaths) {
+  auto c = fw::LoadHeadConfig(kSrc + "/config/head-sim.yaml");
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->backend, fw::HeadConfig::Backend::kSim);
+  EXPECT_TRUE(c->calibration_is_rig_truth);
+  EXPECT_EQ(c->sim_rig, kSrc + "/config/rig.yaml");
+  EXPECT_EQ(c->sim_scene, kSrc + "/config/scenes/plate.yaml");
+  EXPECT_EQ(c->scan_file, kSrc + "/config/scan.yaml");
+
+  const std::string dir = test::TempDir("head_config");
+  auto p = test::WriteFile(dir, "h.yaml",
+                           "backend: sim\nsim: {rig: r.yaml, scene: s.yaml}\ncalibration: cal/calib.yaml\n"
+                           "scan:\n  matcher: {window_radius: 3}\nworking_range_mm: [400, 900]\nthreads: 2\n");
+  c = fw::LoadHeadConfig(p);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->calibration, dir + "/cal/calib.yaml");
+  EXPECT_TRUE(c->scan_file.empty()) << "inline scan keys";
+  EXPECT_EQ(c->scan.matcher.window_radius, 3);
+  EXPECT_EQ(c->scan.near_mm, 400);
+  EXPECT_EQ(c->scan.far_mm, 900);
+  EXPECT_EQ(c->threads, 2);
+
+  p = test::WriteFile(dir, "w.yaml",
+                      "backend: sim\nsim: {rig: r.yaml, scene: s.yaml}\ncalibration: rig-truth\nscan: {}\n"
+                      "working_range_mm: [900, 400]\n");
+  c = fw::LoadHeadConfig(p);
+  ASSERT_FALSE(c.ok());
+  EXPECT_TRUE(Contains(c.status().message(), "working_range_mm")) << c.status().message();
+  p = test::WriteFile(dir, "n.yaml", "backend: sim\nsim: {rig: r.yaml, scene: s.yaml}\ncalibration: rig-truth\n");
+  c = fw::LoadHeadConfig(p);
+  ASSERT_FALSE(c.ok());
+  EXPECT_TRUE(Contains(c.status().message(), "'scan' is missing")) << c.status().message();
+}
+
+TEST(Config, CaptureTimingKeys) {
+  const std::string dir = test::TempDir("capture_keys");
+  auto c = fw::LoadScanConfig(test::WriteFile(dir, "a.yaml", "capture: {trigger_pulse_us: 40, frame_timeout_ms: 90}\n"));
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->trigger_pulse_us, 40u);
+  EXPECT_EQ(c->frame_timeout_ms, 90);
+  c = fw::LoadScanConfig(test::WriteFile(dir, "b.yaml", "capture: {trigger_pulse_us: 0}\n"));
+  ASSERT_FALSE(c.ok());
+  EXPECT_TRUE(Contains(c.status().message(), "capture.trigger_pulse_us")) << c.status().message();
+}
+
+}  // namespace
+}  // namespace seamhead

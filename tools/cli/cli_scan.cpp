@@ -1,0 +1,124 @@
+// seamhead scan / replay.
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <string>
+
+#include "algo/geometry.h"
+#include "firmware/config/config_files.h"
+#include "firmware/result/ply.h"
+#include "firmware/result/result_json.h"
+#include "firmware/targets/sim/sim_files.h"
+#include "firmware/targets/sim/sim_target.h"
+#include "tools/capture_dir.h"
+#include "tools/cli/cli.h"
+#include "tools/image_files.h"
+#include "tools/replay_target.h"
+#include "tools/sim_eval.h"
+
+namespace seamhead::cli {
+namespace {
+
+void Progress(void*, const char* stage, double ms) {
+  std::fprintf(stderr, "[seamhead] %-12s %9.1f ms\n", stage, ms);
+}
+
+// cloud.ply, disparity.png, result.json (+ `extra` members).
+Status WriteOutputs(const Options& o, const fw::ScanReport& r, const fw::ScanEngine& engine,
+                    const std::string& source) {
+  SH_TRY(tools::MakeDirectory(o.out));
+  const int offset = tools::DisparityPngOffset(engine.matcher_config());
+  SH_TRY(tools::WriteDisparityPng(o.out + "/disparity.png", engine.disparity(), offset));
+  SH_TRY(fw::WritePly(o.out + "/cloud.ply", engine.points()));
+  fw::Json j = fw::ResultJson(r, engine, source);
+  j["disparity_png"] = {{"scale", 16}, {"offset_px", offset}};
+  return fw::WriteJsonFile(o.out + "/result.json", j);
+}
+
+void PrintSummary(const Options& o, const fw::ScanReport& r) {
+  std::fprintf(stderr, "[seamhead] scan %u: %d frames, %d valid points, total %.1f ms\n", r.scan_id, r.frames,
+               r.valid_points, r.ms.total);
+  std::fprintf(stderr, "[seamhead] wrote %s/{cloud.ply, disparity.png, result.json}\n", o.out.c_str());
+}
+
+}  // namespace
+
+int RunScan(const Options& o) {
+  std::fprintf(stderr, "[seamhead] rig %s, scene %s, config %s\n", o.rig.c_str(), o.scene.c_str(),
+               o.config.c_str());
+  Result<sim::RigConfig> rig = fw::LoadRig(o.rig);
+  if (!rig.ok()) return Fail(rig.status());
+  Result<sim::Scene> scene = fw::LoadScene(o.scene);
+  if (!scene.ok()) return Fail(scene.status());
+  Result<fw::ScanConfig> config = fw::LoadScanConfig(o.config);
+  if (!config.ok()) return Fail(config.status());
+  config->keep_raw_frames = !o.save_capture.empty();
+  StereoCalibration calib = sim::TrueCalibration(*rig);
+  if (!o.calib.empty()) {
+    Result<StereoCalibration> c = fw::LoadCalibration(o.calib);
+    if (!c.ok()) return Fail(c.status());
+    calib = *c;
+  }
+  if (!o.flange.empty()) {
+    // The head rides on the robot: the simulated robot holds the flange there,
+    // and points reach the base frame through T_flange_cam.
+    Result<Eigen::Isometry3d> flange = ParseFlangePose(o.flange.c_str());
+    if (!flange.ok()) return Fail(flange.status().WithContext("--flange: "));
+    if (o.calib.empty()) {  // the true hand-eye of the simulated rig
+      calib.has_flange_from_cam = true;
+      calib.flange_from_cam = (rig->flange_from_head * rig->head_from_left).matrix();
+    }
+    if (Status s = ApplyFlangePose(*flange, &calib); !s.ok()) return Fail(s.WithContext("%s: ", o.calib.c_str()));
+    rig->robot_from_head = *flange * rig->flange_from_head;
+  }
+  auto target = std::make_unique<fw::SimTarget>();
+  std::fprintf(stderr, "[seamhead] configuring simulated head (tracing the scene, building tables)...\n");
+  if (Status s = target->Configure(*rig, *scene, *config, &calib); !s.ok()) return Fail(s);
+  fw::ScanEngine& engine = target->engine();
+  const SssdConfig& m = engine.matcher_config();
+  std::fprintf(stderr, "[seamhead] %d frames per scan, disparities %d..%d, window %dx%d\n", engine.plan().count,
+               m.min_disparity, m.min_disparity + m.num_disparities - 1, 2 * m.window_radius + 1,
+               2 * m.window_radius + 1);
+  engine.SetProgress(Progress, nullptr);
+  fw::ScanReport report;
+  if (Status s = engine.Scan(&report); !s.ok()) return Fail(s);
+  Image<float> error_map;
+  const tools::DepthReport depth = tools::EvaluateDepth(*target, &error_map);
+  if (Status s = WriteOutputs(o, report, engine, "sim:" + o.scene); !s.ok()) return Fail(s);
+  fw::Json rep;
+  rep["scene"] = o.scene;
+  rep["depth"] = tools::DepthReportJson(depth);
+  if (Status s = fw::WriteJsonFile(o.out + "/report.json", rep); !s.ok()) return Fail(s);
+  if (Status s = tools::WriteErrorMap(o.out + "/depth_error.png", error_map.view(), 1.0); !s.ok()) return Fail(s);
+  if (std::getenv("SEAMHEAD_DUMP_ERROR"))
+    (void)tools::WriteFloatImage(o.out + "/depth_error.f32", error_map.view());
+  if (!o.save_capture.empty()) {
+    if (Status s = tools::SaveCapture(o.save_capture, engine, target->config().near_mm, target->config().far_mm);
+        !s.ok())
+      return Fail(s);
+    std::fprintf(stderr, "[seamhead] capture saved to %s (replay with: seamhead replay %s --out <dir>)\n",
+                 o.save_capture.c_str(), o.save_capture.c_str());
+  }
+  PrintSummary(o, report);
+  std::fprintf(stderr,
+               "[seamhead] depth vs truth: rms %.3f mm, mean |e| %.3f mm, p95 %.3f mm, valid %.2f %% of %d lit "
+               "pixels, >1 mm %.3f %%\n",
+               depth.rms_mm, depth.mean_abs_mm, depth.p95_mm, 100 * depth.valid_fraction, depth.truth_pixels,
+               100 * depth.bad_1mm_fraction);
+  return 0;
+}
+
+int RunReplay(const Options& o) {
+  Result<fw::ScanConfig> config = fw::LoadScanConfig(o.config);
+  if (!config.ok()) return Fail(config.status());
+  auto target = std::make_unique<tools::ReplayTarget>();
+  if (Status s = target->Configure(o.capture, *config); !s.ok()) return Fail(s);
+  target->engine().SetProgress(Progress, nullptr);
+  fw::ScanReport report;
+  if (Status s = target->engine().Scan(&report); !s.ok()) return Fail(s);
+  if (Status s = WriteOutputs(o, report, target->engine(), "replay:" + o.capture); !s.ok()) return Fail(s);
+  PrintSummary(o, report);
+  return 0;
+}
+
+}  // namespace seamhead::cli

@@ -1,0 +1,87 @@
+#include "tools/image_files.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+
+#include "tools/cv_image.h"
+
+namespace seamhead::tools {
+
+namespace {
+Status Write(const std::string& path, const cv::Mat& img) {
+  try {
+    if (cv::imwrite(path, img)) return Status::Ok();
+  } catch (const cv::Exception& e) {
+    return Status::Error(Code::kUnavailable, "%s: cannot write PNG: %s", path.c_str(), e.what());
+  }
+  return Status::Error(Code::kUnavailable, "%s: cannot write PNG", path.c_str());
+}
+}  // namespace
+
+int DisparityPngOffset(const SssdConfig& m) {
+  return m.min_disparity >= 1 ? 0 : m.min_disparity - 1;
+}
+
+Status WriteDisparityPng(const std::string& path, ImageView<const float> d, int offset) {
+  cv::Mat img(d.height, d.width, CV_16UC1, cv::Scalar(0));
+  for (int y = 0; y < d.height; ++y)
+    for (int x = 0; x < d.width; ++x) {
+      const float v = d.row(y)[x];
+      if (!IsValidDisparity(v)) continue;
+      const long q = std::lround(16.0 * (v - offset));
+      img.at<std::uint16_t>(y, x) = static_cast<std::uint16_t>(std::clamp(q, 1L, 65535L));
+    }
+  return Write(path, img);
+}
+
+Status WriteErrorMap(const std::string& path, ImageView<const float> e, double full_scale) {
+  cv::Mat img(e.height, e.width, CV_8UC3, cv::Scalar(0, 0, 0));
+  for (int y = 0; y < e.height; ++y)
+    for (int x = 0; x < e.width; ++x) {
+      const float v = e.row(y)[x];
+      if (!std::isfinite(v)) continue;
+      const double a = std::clamp(v / full_scale, -1.0, 1.0);
+      const int hi = 255, lo = static_cast<int>(255 * (1 - std::abs(a)));
+      img.at<cv::Vec3b>(y, x) = a >= 0 ? cv::Vec3b(lo, lo, hi) : cv::Vec3b(hi, lo, lo);
+    }
+  return Write(path, img);
+}
+
+Status WriteFloatImage(const std::string& path, ImageView<const float> img) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) return Status::Error(Code::kUnavailable, "%s: cannot write", path.c_str());
+  const std::int32_t hdr[2] = {img.width, img.height};
+  bool ok = std::fwrite(hdr, sizeof hdr, 1, f) == 1;
+  for (int y = 0; y < img.height; ++y)
+    ok &= std::fwrite(img.row(y), sizeof(float), img.width, f) == static_cast<std::size_t>(img.width);
+  return std::fclose(f) == 0 && ok ? Status::Ok()
+                                   : Status::Error(Code::kDataLoss, "%s: write failed", path.c_str());
+}
+
+Status WriteGrayPng(const std::string& path, Gray8 image) {
+  return Write(path, AsMat(image));
+}
+
+Status ReadGrayImage(const std::string& file, int width, int height, const char* what, MutableGray8 out) {
+  if (!std::filesystem::exists(file)) return Status::Error(Code::kNotFound, "%s: missing (%s)", file.c_str(), what);
+  cv::Mat img;
+  try {
+    img = cv::imread(file, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception&) {
+  }
+  if (img.empty()) return Status::Error(Code::kDataLoss, "%s: not a readable image (%s)", file.c_str(), what);
+  if (img.type() != CV_8UC1)
+    return Status::Error(Code::kInvalidArgument, "%s: not an 8-bit gray image (%s, %d channels, depth %d)",
+                         file.c_str(), what, img.channels(), img.depth());
+  if (img.cols != width || img.rows != height)
+    return Status::Error(Code::kInvalidArgument, "%s: image is %dx%d, calibration says %dx%d (%s)", file.c_str(),
+                         img.cols, img.rows, width, height, what);
+  for (int y = 0; y < height; ++y) std::memcpy(out.row(y), img.ptr<std::uint8_t>(y), width);
+  return Status::Ok();
+}
+
+}  // namespace seamhead::tools

@@ -1,0 +1,35 @@
+// Pictures of a scan for people and other programs (host tools; OpenCV
+// writes and reads the files): the 16-bit disparity PNG, the signed depth
+// error map, 8-bit gray frames, and a raw float dump.
+#pragma once
+
+#include <string>
+
+#include "algo/core/image.h"
+#include "algo/core/status.h"
+#include "algo/sssd.h"
+#include "firmware/result/result_json.h"
+
+namespace seamhead::tools {
+
+// 16-bit PNG, value = round(16 * (d - offset_px)), 0 = no disparity.
+// offset_px is 0 when every disparity of the search range is >= 1 px (then
+// the file is exactly OpenCV's CV_16S x16 convention), else min_disparity - 1.
+int DisparityPngOffset(const SssdConfig& matcher);
+Status WriteDisparityPng(const std::string& path, ImageView<const float> disparity, int offset_px);
+
+// A picture of a signed error map (mm): blue = too near, red = too far,
+// saturating at +-full_scale_mm; black where there is no value.
+Status WriteErrorMap(const std::string& path, ImageView<const float> error_mm, double full_scale_mm);
+// Raw little-endian float32 dump (width, height as int32 header) for analysis.
+Status WriteFloatImage(const std::string& path, ImageView<const float> img);
+
+// 8-bit gray PNG.
+Status WriteGrayPng(const std::string& path, Gray8 image);
+// Reads an 8-bit gray image of exactly width x height into `out`; the
+// message names the file and `what` (e.g. "frame 3 left").
+Status ReadGrayImage(const std::string& path, int width, int height, const char* what, MutableGray8 out);
+
+using fw::MakeDirectory;
+
+}  // namespace seamhead::tools
