@@ -14,5 +14,14 @@ add_library(seamhead_algo STATIC
   sssd.cpp
   speckle.cpp
   triangulate.cpp
-  rigid_fit.cpp)
+  rigid_fit.cpp
+  point_grid.cpp
+  diffusion.cpp
+  mesh.cpp
+  fit_plane.cpp
+  fit_quadric.cpp
+  fit_cylinder.cpp
+  min_area_rect.cpp
+  segmentation.cpp
+  workpiece_model.cpp)
 target_link_libraries(seamhead_algo PUBLIC seamhead_core Eigen3::Eigen)

@@ -16,3 +16,14 @@ inline constexpr int kMaxProjectorHeight = 4096;                 // px
 inline constexpr int kMaxSceneObjects = 64;                      // simulated primitives
 
 }  // namespace seamhead::limits
+
+// Workpiece model (algo/segmentation.h, algo/workpiece_model.h).
+namespace seamhead::limits {
+
+inline constexpr int kMaxGrownPatches = 4096;        // segmentation: patches grown before merging
+inline constexpr int kMaxRegions = 64;               // segmentation: region table after merging
+inline constexpr int kMaxPatchAdjacencies = 8192;    // segmentation: pairs of touching patches
+inline constexpr int kMaxPrimitives = kMaxRegions;   // workpiece model: one primitive per region
+inline constexpr int kMaxFitPoints = 65536;          // points gathered for one surface fit
+
+}  // namespace seamhead::limits

@@ -21,3 +21,19 @@ filter:
   speckle_max_step_px: 1.0
 rectify:
   alpha: 0.0               # 0: rectified images hold only valid pixels
+smoothing:                 # edge-preserving (Perona-Malik) diffusion of the disparity map
+  enabled: false           # off: the matcher's figures stand as measured
+  iterations: 10
+  k_px: 0.5                # edge-stopping strength: differences well above K hardly diffuse
+  lambda: 0.2              # step, <= 0.25
+  max_step_px: 1.0         # no flux across a larger disparity step (depth edges stay sharp)
+mesh:
+  enabled: true            # mesh.ply: two triangles per valid 2x2 cell of the point grid
+  step: 2                  # grid decimation
+  max_jump_mm: 2.0         # no triangle across a depth jump larger than this
+workpiece:
+  enabled: true            # segmentation into surfaces and plane / cylinder / quadric fits
+  step: 4                  # segmentation grid decimation, px
+  max_angle_deg: 10        # region growing: normal vs the region's plane
+  max_distance_mm: 1.0     # region growing: point vs the region's plane
+  min_region_pixels: 200   # smaller regions get no primitive

@@ -26,7 +26,11 @@ target_link_libraries(seamhead_result PUBLIC seamhead_fw nlohmann_json::nlohmann
 add_library(seamhead_target_sim STATIC targets/sim/sim_target.cpp targets/sim/sim_files.cpp)
 target_link_libraries(seamhead_target_sim PUBLIC seamhead_fw seamhead_fw_config seamhead_hal_sim)
 
+# Composition root of a real head on Linux: V4L2 cameras, libgpiod lines, a DLP on GPIO (hal/linux).
+add_library(seamhead_target_linux STATIC targets/linux/linux_target.cpp)
+target_link_libraries(seamhead_target_linux PUBLIC seamhead_fw seamhead_fw_config seamhead_hal_linux seamhead_hal_null)
+
 # The head's executable.
 add_executable(seamhead-head head/main.cpp)
-target_link_libraries(seamhead-head PRIVATE seamhead_target_sim seamhead_result seamhead_comms)
+target_link_libraries(seamhead-head PRIVATE seamhead_target_sim seamhead_target_linux seamhead_result seamhead_comms)
 target_compile_definitions(seamhead-head PRIVATE SEAMHEAD_VERSION="${PROJECT_VERSION}")

@@ -1,5 +1,6 @@
 # Tests mirror the source folders: algo/, hal/, firmware/, tools/.
 find_package(GTest REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
 set(SEAMHEAD_TEST_DEFS
   SEAMHEAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -16,6 +17,11 @@ add_executable(unit_tests
   algo/test_sssd.cpp
   algo/test_speckle.cpp
   algo/test_triangulate.cpp
+  algo/test_diffusion.cpp
+  algo/test_mesh.cpp
+  algo/test_fit.cpp
+  algo/test_segmentation.cpp
+  algo/test_workpiece_model.cpp
   hal/test_hal_sim.cpp
   hal/test_replay_head.cpp
   hal/test_null.cpp
@@ -35,6 +41,33 @@ target_link_libraries(alloc_tests PRIVATE seamhead_tools GTest::gtest)
 target_compile_definitions(alloc_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
 add_test(NAME alloc.scan_path_allocates_nothing COMMAND alloc_tests)
 set_tests_properties(alloc.scan_path_allocates_nothing PROPERTIES LABELS "system")
+
+# The workpiece model's per-scan calls allocate nothing (own binary: counting allocator).
+if(NOT SEAMHEAD_SANITIZE)
+  add_executable(workpiece_alloc_tests algo/test_workpiece_no_alloc.cpp support/alloc_counter.cpp)
+  target_include_directories(workpiece_alloc_tests PRIVATE support)
+  target_link_libraries(workpiece_alloc_tests PRIVATE seamhead_algo GTest::gtest GTest::gtest_main)
+  target_compile_definitions(workpiece_alloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+  gtest_discover_tests(workpiece_alloc_tests PROPERTIES LABELS system DISCOVERY_TIMEOUT 60)
+endif()
+
+# A calibration recovered by the simulated chain, made once per suite and
+# shared by the workpiece tests (ctest fixture).
+set(SEAMHEAD_RECOVERED_DIR ${CMAKE_BINARY_DIR}/recovered-calibration)
+add_test(NAME fixture.recovered_calibration
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/recovered-calibration ${SEAMHEAD_RECOVERED_DIR} $<TARGET_FILE:seamhead>)
+set_tests_properties(fixture.recovered_calibration PROPERTIES
+  FIXTURES_SETUP recovered_calibration LABELS system TIMEOUT 600)
+
+# Workpiece models end to end on the reference scenes.
+add_executable(workpiece_tests tools/test_workpiece.cpp)
+target_include_directories(workpiece_tests PRIVATE support)
+target_link_libraries(workpiece_tests PRIVATE seamhead_core nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+target_compile_definitions(workpiece_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
+add_dependencies(workpiece_tests seamhead)
+gtest_discover_tests(workpiece_tests PROPERTIES LABELS system DISCOVERY_TIMEOUT 60 TIMEOUT 600
+  FIXTURES_REQUIRED recovered_calibration
+  ENVIRONMENT SEAMHEAD_RECOVERED_CALIB=${SEAMHEAD_RECOVERED_DIR}/calib.yaml)
 
 # The head's executable: scans like the CLI, links no OpenCV.
 add_executable(head_tests firmware/test_head.cpp)

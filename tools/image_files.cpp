@@ -62,6 +62,18 @@ Status WriteFloatImage(const std::string& path, ImageView<const float> img) {
                                    : Status::Error(Code::kDataLoss, "%s: write failed", path.c_str());
 }
 
+Status WriteLabelImage(const std::string& path, ImageView<const std::int32_t> labels) {
+  cv::Mat img(labels.height, labels.width, CV_8UC3, cv::Scalar(0, 0, 0));
+  for (int y = 0; y < labels.height; ++y)
+    for (int x = 0; x < labels.width; ++x) {
+      const std::uint32_t l = static_cast<std::uint32_t>(labels.row(y)[x]);
+      if (l == 0) continue;
+      const std::uint32_t hsh = l * 2654435761u;  // well-spread colours, stable per label
+      img.at<cv::Vec3b>(y, x) = cv::Vec3b(64 + (hsh >> 8) % 192, 64 + (hsh >> 16) % 192, 64 + (hsh >> 24) % 192);
+    }
+  return Write(path, img);
+}
+
 Status WriteGrayPng(const std::string& path, Gray8 image) {
   return Write(path, AsMat(image));
 }

@@ -24,6 +24,9 @@ Status WriteErrorMap(const std::string& path, ImageView<const float> error_mm, d
 // Raw little-endian float32 dump (width, height as int32 header) for analysis.
 Status WriteFloatImage(const std::string& path, ImageView<const float> img);
 
+// A colour per region label (0: black), for people to see a segmentation.
+Status WriteLabelImage(const std::string& path, ImageView<const std::int32_t> labels);
+
 // 8-bit gray PNG.
 Status WriteGrayPng(const std::string& path, Gray8 image);
 // Reads an 8-bit gray image of exactly width x height into `out`; the

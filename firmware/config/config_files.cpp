@@ -79,6 +79,44 @@ Result<ScanConfig> ReadScanConfig(const YamlNode& root, const std::string& path)
     if (c.speckle_min_region_px < 0) return p.Error("speckle_min_region_px", "must be 0 (off) or positive");
     if (c.speckle_max_step_px <= 0) return p.Error("speckle_max_step_px", "must be positive");
   }
+  if (root.Has("smoothing")) {
+    SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("smoothing"));
+    DiffusionConfig& d = c.smoothing;
+    SH_ASSIGN_OR_RETURN(d.enabled, p.Boolean("enabled", d.enabled));
+    SH_ASSIGN_OR_RETURN(d.iterations, p.Integer("iterations", d.iterations));
+    SH_ASSIGN_OR_RETURN(double k, p.Number("k_px", d.k_px));
+    SH_ASSIGN_OR_RETURN(double lambda, p.Number("lambda", d.lambda));
+    SH_ASSIGN_OR_RETURN(double step, p.Number("max_step_px", d.max_step_px));
+    d.k_px = static_cast<float>(k);
+    d.lambda = static_cast<float>(lambda);
+    d.max_step_px = static_cast<float>(step);
+    if (Status s = ValidateDiffusionConfig(d); !s.ok()) return p.Error(nullptr, s.message());
+  }
+  if (root.Has("mesh")) {
+    SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("mesh"));
+    SH_ASSIGN_OR_RETURN(c.mesh_enabled, p.Boolean("enabled", c.mesh_enabled));
+    SH_ASSIGN_OR_RETURN(c.mesh.step, p.Integer("step", c.mesh.step));
+    SH_ASSIGN_OR_RETURN(double jump, p.Number("max_jump_mm", c.mesh.max_jump_mm));
+    c.mesh.max_jump_mm = static_cast<float>(jump);
+    if (Status s = ValidateMeshConfig(c.mesh); !s.ok()) return p.Error(nullptr, s.message());
+  }
+  if (root.Has("workpiece")) {
+    SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("workpiece"));
+    WorkpieceConfig& w = c.workpiece;
+    SegmentationConfig& g = w.segmentation;
+    SH_ASSIGN_OR_RETURN(c.workpiece_enabled, p.Boolean("enabled", c.workpiece_enabled));
+    SH_ASSIGN_OR_RETURN(g.step, p.Integer("step", g.step));
+    SH_ASSIGN_OR_RETURN(double angle, p.Number("max_angle_deg", g.max_angle_deg));
+    SH_ASSIGN_OR_RETURN(double dist, p.Number("max_distance_mm", g.max_distance_mm));
+    SH_ASSIGN_OR_RETURN(double jump, p.Number("max_jump_mm", g.max_jump_mm));
+    g.max_angle_deg = static_cast<float>(angle);
+    g.max_distance_mm = static_cast<float>(dist);
+    g.max_jump_mm = static_cast<float>(jump);
+    SH_ASSIGN_OR_RETURN(w.min_region_pixels, p.Integer("min_region_pixels", w.min_region_pixels));
+    SH_ASSIGN_OR_RETURN(w.plane_max_rms_mm, p.Number("plane_max_rms_mm", w.plane_max_rms_mm));
+    SH_ASSIGN_OR_RETURN(w.cylinder_max_rms_mm, p.Number("cylinder_max_rms_mm", w.cylinder_max_rms_mm));
+    if (Status s = ValidateWorkpieceConfig(w); !s.ok()) return p.Error(nullptr, s.message());
+  }
   if (root.Has("rectify")) {
     SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("rectify"));
     SH_ASSIGN_OR_RETURN(c.rectify_alpha, p.Number("alpha", c.rectify_alpha));

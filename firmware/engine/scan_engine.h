@@ -57,6 +57,8 @@ class ScanEngine {
   Gray8 rectified(int frame, int cam) const { return rect_[2 * frame + cam].view(); }
   ImageView<const float> disparity() const { return pipeline_.disparity(); }
   const PointBuffer& points() const { return pipeline_.points(); }
+  const MeasurementPipeline& pipeline() const { return pipeline_; }
+  std::span<const Primitive> primitives() const { return pipeline_.primitives(); }
   const RemapTable& remap(int cam) const { return remap_[cam]; }
   const Rectification& rectification() const { return rect_geom_; }
   const StereoCalibration& calibration() const { return calib_; }

@@ -36,7 +36,8 @@ bool IsNone(const YamlNode& node, const char* key) {
 Result<linux_hal::GpioLineConfig> ReadLine(const YamlNode& parent, const char* key) {
   SH_ASSIGN_OR_RETURN(YamlNode n, parent.Child(key));
   if (!n.IsMap())
-    return parent.Error(key, "must be a line {chip: <name, /dev path or label>, line: <offset or name>} or none");
+    return parent.Error(key,
+                        "must be a line {chip: <name, /dev path or label>, line: <offset or name>} or none");
   linux_hal::GpioLineConfig c;
   SH_ASSIGN_OR_RETURN(c.chip, n.String("chip"));
   if (c.chip.empty()) return n.Error("chip", "is empty");
@@ -65,7 +66,8 @@ Result<std::uint32_t> ReadMicroseconds(const YamlNode& node, const char* key, in
 
 Result<linux_hal::V4l2DeviceConfig> ReadCameraSide(const YamlNode& camera, const char* key) {
   SH_ASSIGN_OR_RETURN(YamlNode n, camera.Child(key));
-  if (!n.IsMap()) return camera.Error(key, "must be a mapping {device: <\"/dev/videoN\" or bus_info or card>}");
+  if (!n.IsMap())
+    return camera.Error(key, "must be a mapping {device: <\"/dev/videoN\" or bus_info or card>}");
   linux_hal::V4l2DeviceConfig d;
   SH_ASSIGN_OR_RETURN(d.device, n.String("device"));
   if (d.device.empty()) return n.Error("device", "is empty: a /dev/videoN path, a bus_info or a card name");
@@ -77,8 +79,9 @@ Result<linux_hal::V4l2DeviceConfig> ReadCameraSide(const YamlNode& camera, const
   return d;
 }
 
-Result<linux_hal::V4l2CameraConfig> ReadCamera(const YamlNode& root, const std::string& path) {
-  if (!root.Has("camera")) return root.Error("camera", "is missing: backend v4l2 needs camera.left and .right");
+Result<linux_hal::V4l2CameraConfig> ReadCamera(const YamlNode& root) {
+  if (!root.Has("camera"))
+    return root.Error("camera", "is missing: backend v4l2 needs camera.left and .right");
   SH_ASSIGN_OR_RETURN(YamlNode n, root.Child("camera"));
   linux_hal::V4l2CameraConfig c;
   SH_ASSIGN_OR_RETURN(c.left, ReadCameraSide(n, "left"));
@@ -87,7 +90,8 @@ Result<linux_hal::V4l2CameraConfig> ReadCamera(const YamlNode& root, const std::
   SH_ASSIGN_OR_RETURN(c.width, n.Integer("width"));
   SH_ASSIGN_OR_RETURN(c.height, n.Integer("height"));
   if (c.width < 16 || c.width > limits::kMaxImageWidth) return n.Error("width", "must be within 16..2048 px");
-  if (c.height < 16 || c.height > limits::kMaxImageHeight) return n.Error("height", "must be within 16..2048 px");
+  if (c.height < 16 || c.height > limits::kMaxImageHeight)
+    return n.Error("height", "must be within 16..2048 px");
   SH_ASSIGN_OR_RETURN(std::string format, OptionalString(n, "format", "auto"));
   if (format == "grey") {
     c.format = linux_hal::V4l2Format::kGrey;
@@ -110,35 +114,39 @@ Result<linux_hal::V4l2CameraConfig> ReadCamera(const YamlNode& root, const std::
   if (c.buffers < 2 || c.buffers > linux_hal::V4l2StereoCamera::kMaxBuffers)
     return n.Error("buffers", "must be within 2..16");
   SH_ASSIGN_OR_RETURN(c.pair_tolerance_us, n.Integer("pair_tolerance_us", c.pair_tolerance_us));
-  if (c.pair_tolerance_us < 0) return n.Error("pair_tolerance_us", "must be >= 0 (0: pair by sequence number)");
-  SH_ASSIGN_OR_RETURN(c.restart_after_timeouts, n.Integer("restart_after_timeouts", c.restart_after_timeouts));
+  if (c.pair_tolerance_us < 0)
+    return n.Error("pair_tolerance_us", "must be >= 0 (0: pair by sequence number)");
+  SH_ASSIGN_OR_RETURN(c.restart_after_timeouts,
+                      n.Integer("restart_after_timeouts", c.restart_after_timeouts));
   if (c.restart_after_timeouts < 0) return n.Error("restart_after_timeouts", "must be >= 0 (0: never)");
   SH_ASSIGN_OR_RETURN(c.reopen_after_restarts, n.Integer("reopen_after_restarts", c.reopen_after_restarts));
   if (c.reopen_after_restarts < 1) return n.Error("reopen_after_restarts", "must be >= 1");
-  // Anything the reader above let through that the backend refuses, in its words.
-  if (Status s = linux_hal::ValidateV4l2Config(c); !s.ok()) return s.WithContext("%s: ", path.c_str());
-  return c;
+  return c;  // what linux_hal::ValidateV4l2Config checks, checked above with the key's line
 }
 
 Result<DlpWiring> ReadProjector(const YamlNode& root) {
   SH_ASSIGN_OR_RETURN(YamlNode n, root.Child("projector"));
-  if (!n.IsMap()) return root.Error("projector", "must be a DLP on GPIO {width, height, advance, strobe, ...} or none");
+  if (!n.IsMap())
+    return root.Error("projector", "must be a DLP on GPIO {width, height, advance, strobe, ...} or none");
   if (n.Has("sequence"))
-    return n.Error("sequence",
-                   "is not a key: the DLP's flash must hold the scan's frames in capture order (patterns 0..n-1, "
-                   "then uniform, then dark)");
+    return n.Error(
+        "sequence",
+        "is not a key: the DLP's flash must hold the scan's frames in capture order (patterns 0..n-1, "
+        "then uniform, then dark)");
   DlpWiring w;
   linux_hal::GpioProjectorConfig& p = w.dlp;
   SH_ASSIGN_OR_RETURN(p.width, n.Integer("width"));
   SH_ASSIGN_OR_RETURN(p.height, n.Integer("height"));
-  if (p.width < 1 || p.width > limits::kMaxProjectorWidth) return n.Error("width", "must be within 1..4096 px");
-  if (p.height < 1 || p.height > limits::kMaxProjectorHeight) return n.Error("height", "must be within 1..4096 px");
+  if (p.width < 1 || p.width > limits::kMaxProjectorWidth)
+    return n.Error("width", "must be within 1..4096 px");
+  if (p.height < 1 || p.height > limits::kMaxProjectorHeight)
+    return n.Error("height", "must be within 1..4096 px");
   SH_ASSIGN_OR_RETURN(p.capacity, n.Integer("capacity", p.capacity));
   if (p.capacity < 1 || p.capacity > linux_hal::GpioProjector::kMaxSlots)
     return n.Error("capacity", "must be within 1..256 stored slots");
   SH_ASSIGN_OR_RETURN(w.advance, ReadLine(n, "advance"));
-  SH_ASSIGN_OR_RETURN(p.advance_pulse_us,
-                      ReadMicroseconds(n, "advance_pulse_us", 100, 1, static_cast<int>(hal::DigitalOut::kMaxPulseUs)));
+  SH_ASSIGN_OR_RETURN(p.advance_pulse_us, ReadMicroseconds(n, "advance_pulse_us", 100, 1,
+                                                           static_cast<int>(hal::DigitalOut::kMaxPulseUs)));
   SH_ASSIGN_OR_RETURN(w.strobe, ReadLine(n, "strobe"));
   SH_ASSIGN_OR_RETURN(std::string edge, OptionalString(n, "strobe_edge", "rising"));
   if (edge != "rising" && edge != "falling")
@@ -153,10 +161,11 @@ bool SameLine(const linux_hal::GpioLineConfig& a, const linux_hal::GpioLineConfi
 
 Status ReadLinuxDevices(const YamlNode& root, const std::string& path, LinuxDevicesConfig* out) {
   LinuxDevicesConfig c;
-  SH_ASSIGN_OR_RETURN(c.camera, ReadCamera(root, path));
+  SH_ASSIGN_OR_RETURN(c.camera, ReadCamera(root));
 
   if (!root.Has("gpio"))
-    return root.Error("gpio", "is missing: gpio.trigger is a line {chip, line} or none (free-running cameras)");
+    return root.Error("gpio",
+                      "is missing: gpio.trigger is a line {chip, line} or none (free-running cameras)");
   SH_ASSIGN_OR_RETURN(YamlNode gpio, root.Child("gpio"));
   if (!gpio.IsMap()) return root.Error("gpio", "must be a mapping with trigger (and scan_request)");
   if (!gpio.Has("trigger"))
@@ -231,7 +240,8 @@ Result<HeadConfig> LoadHeadConfig(const std::string& path) {
   SH_ASSIGN_OR_RETURN(std::string calib, root.String("calibration"));
   if (calib == "rig-truth") {
     if (c.backend != HeadConfig::Backend::kSim)
-      return root.Error("calibration", "is 'rig-truth', which only the sim backend has: give a calib.yaml path");
+      return root.Error("calibration",
+                        "is 'rig-truth', which only the sim backend has: give a calib.yaml path");
     c.calibration_is_rig_truth = true;
   } else {
     c.calibration = Resolve(path, calib);

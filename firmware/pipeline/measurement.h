@@ -1,7 +1,10 @@
 // The measurement pipeline: what the head computes from the rectified
-// frames of one scan — normalized SSSD matching, speckle filter, disparity
-// -> points in the robot frame (and, as they arrive, the workpiece and seam
-// models). Configure() allocates every buffer; Run() allocates nothing.
+// frames of one scan — normalized SSSD matching, speckle filter,
+// edge-preserving smoothing, disparity -> points in the robot frame (a list
+// and an organized grid), the triangle mesh, and the workpiece model
+// (segmentation into surfaces, plane / cylinder / quadric fits). Stages are
+// timed in the report. Configure() allocates every buffer; Run() allocates
+// nothing.
 #pragma once
 
 #include <Eigen/Core>
@@ -11,9 +14,13 @@
 #include "algo/calibration.h"
 #include "algo/core/executor.h"
 #include "algo/core/image.h"
+#include "algo/diffusion.h"
+#include "algo/mesh.h"
+#include "algo/point_grid.h"
 #include "algo/speckle.h"
 #include "algo/sssd.h"
 #include "algo/triangulate.h"
+#include "algo/workpiece_model.h"
 #include "firmware/engine/scan_config.h"
 #include "hal/clock.h"
 
@@ -35,7 +42,7 @@ class MeasurementPipeline {
 
   // Where the points go (rectified left camera -> robot), e.g. after a new
   // flange pose. Does not allocate.
-  void SetRobotFromRect(const Eigen::Matrix4d& robot_from_rect) { robot_from_rect_ = robot_from_rect; }
+  void SetRobotFromRect(const Eigen::Matrix4d& robot_from_rect);
   void SetProgress(ProgressFn fn, void* context) {
     progress_ = fn;
     progress_ctx_ = context;
@@ -43,6 +50,12 @@ class MeasurementPipeline {
 
   ImageView<const float> disparity() const { return disparity_.view(); }
   const PointBuffer& points() const { return points_; }
+  // The points on the rectified left grid (NaN where none), robot frame, mm.
+  PointGrid grid() const { return {grid_.get(), width_, height_}; }
+  const GridMesher& mesh() const { return mesher_; }
+  std::span<const Primitive> primitives() const;
+  // Segment labels per rectified left pixel (0: none); empty when the model is off.
+  ImageView<const std::int32_t> labels() const;
   const SssdConfig& matcher_config() const { return matcher_.config(); }
   const Eigen::Matrix4d& robot_from_rect() const { return robot_from_rect_; }
 
@@ -50,12 +63,17 @@ class MeasurementPipeline {
   double Stage(const char* name, hal::TimeNs since);
 
   ScanConfig config_;
+  int width_ = 0, height_ = 0;
   Rectification rect_;
   Eigen::Matrix4d robot_from_rect_ = Eigen::Matrix4d::Identity();
   Executor* executor_ = nullptr;
   hal::Clock* clock_ = nullptr;
   SssdMatcher matcher_;
   SpeckleFilter speckle_;
+  DisparityDiffusion diffusion_;
+  GridMesher mesher_;
+  WorkpieceModel workpiece_;
+  std::unique_ptr<float[]> grid_;
   Image<float> disparity_;
   std::unique_ptr<float[]> xyz_;
   std::unique_ptr<std::uint8_t[]> gray_;

@@ -6,10 +6,16 @@
 #include <string>
 
 #include "algo/core/status.h"
+#include "algo/mesh.h"
 #include "algo/triangulate.h"
 
 namespace seamhead::fw {
 
 Status WritePly(const std::string& path, const PointBuffer& points);
+
+// The triangle mesh: float x y z vertices (mm, robot frame) and faces as
+// uchar count + int32 vertex indices (the PLY "vertex_indices" list every
+// reader knows).
+Status WriteMeshPly(const std::string& path, const GridMesher& mesh);
 
 }  // namespace seamhead::fw

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "algo/core/status.h"
+#include "algo/primitives.h"
 #include "firmware/engine/scan_engine.h"
 
 namespace seamhead::fw {
@@ -19,6 +20,9 @@ using Json = nlohmann::ordered_json;
 // statistics and units. `source` says where the frames came from
 // ("sim:<scene>", "replay:<dir>", "v4l2", ...).
 Json ResultJson(const ScanReport& report, const ScanEngine& engine, const std::string& source);
+
+// One object per primitive (schema: docs/result.md).
+Json PrimitivesJson(std::span<const Primitive> primitives);
 
 // Creates `dir` and its parents (an existing directory is fine).
 Status MakeDirectory(const std::string& dir);

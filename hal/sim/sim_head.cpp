@@ -40,6 +40,30 @@ void GaussianBlur(ImageView<float> img, ImageView<float> tmp, double sigma) {
   }
 }
 
+// Which face of a primitive a local hit point lies on (see Truth::face).
+int FaceOf(const Primitive& prim, const Eigen::Vector3d& local) {
+  if (prim.type == Primitive::Type::kBox) {
+    int best = 0;
+    double best_d = 1e300;
+    for (int a = 0; a < 3; ++a)
+      for (int sgn = 0; sgn < 2; ++sgn) {
+        const double d = std::abs(local[a] - (sgn ? 0.5 : -0.5) * prim.size[a]);
+        if (d < best_d) {
+          best_d = d;
+          best = 2 * a + sgn;
+        }
+      }
+    return best;
+  }
+  if (prim.type == Primitive::Type::kCylinder) {
+    const double half = 0.5 * prim.size.z();
+    const double radial = std::hypot(local.x(), local.y());
+    if (std::abs(radial - prim.size.x()) <= std::abs(std::abs(local.z()) - half)) return 0;
+    return local.z() < 0 ? 1 : 2;
+  }
+  return 0;
+}
+
 }  // namespace
 
 Status SimTrigger::DoSetState(bool active) {
@@ -390,6 +414,8 @@ SimHead::Truth SimHead::TraceLeftRay(const Eigen::Vector3d& dir_left) const {
   const Eigen::Vector3d p = origin + hit.t * dir;
   t.hit = true;
   t.point_left = T.inverse() * p;
+  t.object = hit.object;
+  t.face = FaceOf(scene_.object(hit.object), hit.local);
   double ci, d;
   Eigen::Vector2d uv;
   t.lit = Lit(p, hit.normal, &ci, &d, &uv);

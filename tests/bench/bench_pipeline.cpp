@@ -49,7 +49,8 @@ int main(int argc, char** argv) {
   }
   config->patterns.levels = 4;  // 8 pattern frames
   fw::ScanConfig cfg = *config;
-  cfg.keep_raw_frames = true;  // the benchmark rectifies raw frames itself
+  cfg.keep_raw_frames = true;   // the benchmark rectifies raw frames itself
+  cfg.smoothing.enabled = true;  // time every stage, the optional smoothing included
   fw::SimTarget sys;
   if (Status s = sys.Configure(*rig, *scene, cfg); !s.ok()) {
     std::fprintf(stderr, "bench: %s\n", s.message());
@@ -140,9 +141,8 @@ int main(int argc, char** argv) {
       mc.min_disparity, mc.min_disparity + mc.num_disparities - 1);
   std::printf(
       "full scan stages (ms): capture(sim render) %.1f, rectify %.1f (%d frames x 2), match %.1f, filter "
-      "%.1f, "
-      "triangulate %.1f\n",
-      report.ms.capture, report.ms.rectify, e.plan().count, report.ms.match, report.ms.filter,
-      report.ms.triangulate);
+      "%.1f, smooth %.1f, triangulate %.1f, mesh %.1f, segment %.1f, fit %.1f\n",
+      report.ms.capture, report.ms.rectify, e.plan().count, report.ms.match, report.ms.filter, report.ms.smooth,
+      report.ms.triangulate, report.ms.mesh, report.ms.segment, report.ms.fit);
   return 0;
 }

@@ -142,6 +142,15 @@ TEST_F(PlateScan, OpenThreeDReadsTheCloudAndFindsThePlate) {
   EXPECT_EQ(code, 0) << "Open3D disagrees with the cloud: see the line above";
 }
 
+TEST_F(PlateScan, OpenThreeDReadsTheMeshAndAgreesWithThePlaneFit) {
+  ASSERT_EQ(run_.exit_code, 0) << run_.err;
+  const std::string cmd = "/usr/bin/python3 " + kSrc + "/tests/scripts/check_mesh_open3d.py " + dir_ + "/scan 15";
+  const int rc = std::system(cmd.c_str());
+  const int code = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  if (code == 77) GTEST_SKIP() << "python3-open3d is not installed (scripts/install-deps brings it)";
+  EXPECT_EQ(code, 0) << "Open3D disagrees with mesh.ply or the plane fit: see the lines above";
+}
+
 TEST_F(PlateScan, ReplayGivesTheSameDisparityAndPointCount) {
   ASSERT_EQ(run_.exit_code, 0) << run_.err;
   const CliRun r = Cli("replay " + dir_ + "/capture --out " + dir_ + "/replay");

@@ -30,6 +30,9 @@ Status WriteOutputs(const Options& o, const fw::ScanReport& r, const fw::ScanEng
   const int offset = tools::DisparityPngOffset(engine.matcher_config());
   SH_TRY(tools::WriteDisparityPng(o.out + "/disparity.png", engine.disparity(), offset));
   SH_TRY(fw::WritePly(o.out + "/cloud.ply", engine.points()));
+  if (engine.config().mesh_enabled) SH_TRY(fw::WriteMeshPly(o.out + "/mesh.ply", engine.pipeline().mesh()));
+  if (!engine.pipeline().labels().empty())
+    SH_TRY(tools::WriteLabelImage(o.out + "/segments.png", engine.pipeline().labels()));
   fw::Json j = fw::ResultJson(r, engine, source);
   j["disparity_png"] = {{"scale", 16}, {"offset_px", offset}};
   return fw::WriteJsonFile(o.out + "/result.json", j);
@@ -38,7 +41,8 @@ Status WriteOutputs(const Options& o, const fw::ScanReport& r, const fw::ScanEng
 void PrintSummary(const Options& o, const fw::ScanReport& r) {
   std::fprintf(stderr, "[seamhead] scan %u: %d frames, %d valid points, total %.1f ms\n", r.scan_id, r.frames,
                r.valid_points, r.ms.total);
-  std::fprintf(stderr, "[seamhead] wrote %s/{cloud.ply, disparity.png, result.json}\n", o.out.c_str());
+  std::fprintf(stderr, "[seamhead] wrote %s/{cloud.ply, mesh.ply, disparity.png, segments.png, result.json}\n",
+               o.out.c_str());
 }
 
 }  // namespace
@@ -88,6 +92,9 @@ int RunScan(const Options& o) {
   fw::Json rep;
   rep["scene"] = o.scene;
   rep["depth"] = tools::DepthReportJson(depth);
+  const tools::PrimitiveReport prim = tools::EvaluatePrimitives(*target);
+  rep["primitives"] = prim.surfaces;
+  rep["vertices"] = prim.vertices;
   if (Status s = fw::WriteJsonFile(o.out + "/report.json", rep); !s.ok()) return Fail(s);
   if (Status s = tools::WriteErrorMap(o.out + "/depth_error.png", error_map.view(), 1.0); !s.ok()) return Fail(s);
   if (std::getenv("SEAMHEAD_DUMP_ERROR"))

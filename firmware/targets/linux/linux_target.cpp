@@ -24,10 +24,13 @@ std::vector<linux_hal::ProjectorSlot> SlotsOf(const FramePlan& plan) {
 }  // namespace
 
 LinuxTarget::LinuxTarget(int threads)
-    : kernel_(linux_hal::SystemV4l2Kernel()), gpiod_(linux_hal::SystemGpiodLib()), clock_(&steady_),
+    : kernel_(linux_hal::SystemV4l2Kernel()),
+      gpiod_(linux_hal::SystemGpiodLib()),
+      clock_(&steady_),
       pool_(threads) {}
 
-LinuxTarget::LinuxTarget(int threads, linux_hal::V4l2Kernel& kernel, linux_hal::GpiodLib& gpiod, hal::Clock& clock)
+LinuxTarget::LinuxTarget(int threads, linux_hal::V4l2Kernel& kernel, linux_hal::GpiodLib& gpiod,
+                         hal::Clock& clock)
     : kernel_(kernel), gpiod_(gpiod), clock_(&clock), pool_(threads) {}
 
 LinuxTarget::~LinuxTarget() {
@@ -63,10 +66,11 @@ Status LinuxTarget::Configure(const LinuxDevicesConfig& devices, const StereoCal
   if (devices_.projector) {
     const DlpWiring& w = *devices_.projector;
     if (plan.count > w.dlp.capacity)
-      return Status::Error(Code::kResourceExhausted,
-                           "projector: the scan shows %d frames (%d patterns%s%s) but projector.capacity is %d slots",
-                           plan.count, plan.patterns(), config.capture_uniform ? ", uniform" : "",
-                           config.capture_dark ? ", dark" : "", w.dlp.capacity);
+      return Status::Error(
+          Code::kResourceExhausted,
+          "projector: the scan shows %d frames (%d patterns%s%s) but projector.capacity is %d slots",
+          plan.count, plan.patterns(), config.capture_uniform ? ", uniform" : "",
+          config.capture_dark ? ", dark" : "", w.dlp.capacity);
     advance_ = std::make_unique<linux_hal::GpioOut>(w.advance, "pattern_advance", gpiod_);
     SH_TRY(advance_->Open(false));
     strobe_ = std::make_unique<linux_hal::GpioIn>(w.strobe, 0, "strobe", *clock_, gpiod_);
@@ -78,8 +82,8 @@ Status LinuxTarget::Configure(const LinuxDevicesConfig& devices, const StereoCal
     projector_ = std::make_unique<hal::NullProjector>();
   }
   if (devices_.scan_request) {
-    scan_request_ = std::make_unique<linux_hal::GpioIn>(*devices_.scan_request, devices_.scan_request_debounce_us,
-                                                        "scan_request", *clock_, gpiod_);
+    scan_request_ = std::make_unique<linux_hal::GpioIn>(
+        *devices_.scan_request, devices_.scan_request_debounce_us, "scan_request", *clock_, gpiod_);
     SH_TRY(scan_request_->Open());
   }
   // A projector with pattern memory gets the patterns (a DLP on GPIO: the
@@ -106,8 +110,8 @@ void LinuxTarget::Describe(std::FILE* out) const {
   const linux_hal::V4l2CameraConfig& c = devices_.camera;
   char f0[5], f1[5];
   std::fprintf(out, "[seamhead-head] backend v4l2: left %s (%s), right %s (%s), %dx%d %s/%s, %d buffers\n",
-               camera_->device_path(0), c.left.device.c_str(), camera_->device_path(1), c.right.device.c_str(),
-               c.width, c.height, linux_hal::FourccName(camera_->pixel_format(0), f0),
+               camera_->device_path(0), c.left.device.c_str(), camera_->device_path(1),
+               c.right.device.c_str(), c.width, c.height, linux_hal::FourccName(camera_->pixel_format(0), f0),
                linux_hal::FourccName(camera_->pixel_format(1), f1), c.buffers);
   std::fprintf(out, "[seamhead-head] trigger %s; projector %s; scan request %s\n",
                devices_.trigger ? LineText(*devices_.trigger).c_str() : "none (free-running cameras)",
@@ -193,7 +197,8 @@ int ProbeLinuxDevices(std::FILE* out, const LinuxDevicesConfig& devices, linux_h
   if (devices.projector)
     std::fprintf(out, "projector: DLP %dx%d, %d stored slots, advance pulse %u us, strobe %s edge\n",
                  devices.projector->dlp.width, devices.projector->dlp.height, devices.projector->dlp.capacity,
-                 devices.projector->dlp.advance_pulse_us, devices.projector->dlp.strobe_rising ? "rising" : "falling");
+                 devices.projector->dlp.advance_pulse_us,
+                 devices.projector->dlp.strobe_rising ? "rising" : "falling");
   else
     std::fprintf(out, "projector: none\n");
   if (missing == 0)

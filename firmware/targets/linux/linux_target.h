@@ -39,7 +39,8 @@ class LinuxTarget {
   LinuxTarget(const LinuxTarget&) = delete;
   LinuxTarget& operator=(const LinuxTarget&) = delete;
 
-  Status Configure(const LinuxDevicesConfig& devices, const StereoCalibration& calib, const ScanConfig& config);
+  Status Configure(const LinuxDevicesConfig& devices, const StereoCalibration& calib,
+                   const ScanConfig& config);
 
   ScanEngine& engine() { return engine_; }
   const ScanEngine& engine() const { return engine_; }
@@ -62,10 +63,10 @@ class LinuxTarget {
   ThreadPool pool_;  // workers for rectification and matching, started once
   LinuxDevicesConfig devices_;
   std::unique_ptr<linux_hal::V4l2StereoCamera> camera_;
-  std::unique_ptr<hal::DigitalOut> trigger_;    // GpioOut, or NullDigitalOut for free-running cameras
+  std::unique_ptr<hal::DigitalOut> trigger_;     // GpioOut, or NullDigitalOut for free-running cameras
   std::unique_ptr<linux_hal::GpioOut> advance_;  // projector wires (DLP only)
   std::unique_ptr<linux_hal::GpioIn> strobe_;
-  std::unique_ptr<hal::Projector> projector_;   // GpioProjector, or NullProjector
+  std::unique_ptr<hal::Projector> projector_;  // GpioProjector, or NullProjector
   std::unique_ptr<linux_hal::GpioIn> scan_request_;
   ScanEngine engine_;
   ScanConfig config_;
