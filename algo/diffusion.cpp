@@ -4,13 +4,8 @@
 #include <cstring>
 #include <utility>
 
+#include "algo/core/clones.h"
 #include "algo/sssd.h"
-
-#if defined(__x86_64__) && !defined(__clang__)
-#define SH_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define SH_CLONES
-#endif
 
 namespace seamhead {
 namespace {

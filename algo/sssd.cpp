@@ -9,14 +9,9 @@
 #include <immintrin.h>
 #endif
 
+#include "algo/core/clones.h"
 #include "config/limits.h"
 
-// Hot loops get an AVX2 clone next to the baseline one, picked at load time.
-#if defined(__x86_64__) && !defined(__clang__)
-#define SH_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define SH_CLONES
-#endif
 
 namespace seamhead {
 namespace {

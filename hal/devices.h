@@ -16,6 +16,10 @@ struct Devices {
   DigitalOut* camera_trigger = nullptr;
   DigitalIn* scan_request = nullptr;  // optional: the robot's scan-request input
   Clock* clock = nullptr;
+  // The cameras run free (no trigger line): frames come at their own rate,
+  // not one per pulse, so the engine takes the next frame after each
+  // selection and accepts sequence gaps (counted), not only +1 steps.
+  bool free_running = false;
 };
 
 }  // namespace seamhead::hal

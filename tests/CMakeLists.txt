@@ -48,7 +48,7 @@ if(NOT SEAMHEAD_SANITIZE)
   target_include_directories(workpiece_alloc_tests PRIVATE support)
   target_link_libraries(workpiece_alloc_tests PRIVATE seamhead_algo GTest::gtest GTest::gtest_main)
   target_compile_definitions(workpiece_alloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
-  gtest_discover_tests(workpiece_alloc_tests PROPERTIES LABELS system DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(workpiece_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system)
 endif()
 
 # A calibration recovered by the simulated chain, made once per suite and
@@ -65,7 +65,7 @@ target_include_directories(workpiece_tests PRIVATE support)
 target_link_libraries(workpiece_tests PRIVATE seamhead_core nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 target_compile_definitions(workpiece_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
 add_dependencies(workpiece_tests seamhead)
-gtest_discover_tests(workpiece_tests PROPERTIES LABELS system DISCOVERY_TIMEOUT 60 TIMEOUT 600
+gtest_discover_tests(workpiece_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system TIMEOUT 600
   FIXTURES_REQUIRED recovered_calibration
   ENVIRONMENT SEAMHEAD_RECOVERED_CALIB=${SEAMHEAD_RECOVERED_DIR}/calib.yaml)
 

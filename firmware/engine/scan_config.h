@@ -48,6 +48,7 @@ struct ScanReport {
   int frames = 0;
   std::uint32_t first_sequence = 0;
   int stale_frames = 0;  // pairs left in the camera queue from before this scan, dropped
+  int skipped_frames = 0;  // free-running cameras only: sequence numbers skipped between frames
   MatchStats match;
   int speckle_removed = 0;  // pixels removed by the speckle filter
   int mesh_vertices = 0, mesh_faces = 0;

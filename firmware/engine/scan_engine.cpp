@@ -132,6 +132,10 @@ Status ScanEngine::Capture(ScanReport* r) {
     Status s;
     if (i == 0) {
       r->first_sequence = frame.info.sequence;
+    } else if (devices_.free_running && frame.info.sequence > last) {
+      r->skipped_frames += static_cast<int>(frame.info.sequence - last - 1);
+    } else if (devices_.free_running) {
+      s = Status::Error(Code::kDataLoss, "frame %d: sequence went from %u back to %u", i, last, frame.info.sequence);
     } else if (frame.info.sequence != last + 1) {
       s = Status::Error(Code::kDataLoss, "frame %d: sequence jumped from %u to %u (frames lost)", i, last,
                         frame.info.sequence);

@@ -22,6 +22,7 @@ Json ResultJson(const ScanReport& r, const ScanEngine& engine, const std::string
   j["pattern_frames"] = engine.plan().patterns();
   j["first_sequence"] = r.first_sequence;
   j["stale_frames_dropped"] = r.stale_frames;
+  j["skipped_frames"] = r.skipped_frames;
   j["image_size"] = {engine.calibration().width, engine.calibration().height};
   j["disparity_range_px"] = {m.min_disparity, m.min_disparity + m.num_disparities - 1};
   j["match"] = {{"valid", r.match.valid},

@@ -25,6 +25,9 @@ TEST(NoAlloc, EveryScanAfterConfigureAllocatesNothing) {
   ASSERT_TRUE(scene.ok()) << scene.status().message();
   auto config = fw::LoadScanConfig(kSrc + "/config/scan.yaml");
   ASSERT_TRUE(config.ok()) << config.status().message();
+  // Every stage on: smoothing, mesh, segmentation and fits included.
+  config->smoothing.enabled = true;
+  ASSERT_TRUE(config->mesh_enabled && config->workpiece_enabled);
   auto target = std::make_unique<fw::SimTarget>();
   ASSERT_TRUE(target->Configure(*rig, *scene, *config).ok());
 
@@ -48,6 +51,8 @@ TEST(NoAlloc, EveryScanAfterConfigureAllocatesNothing) {
     EXPECT_EQ(after - before, 0u) << "scan " << r.scan_id << " allocated " << (after - before) << " times";
     if (first_valid < 0) first_valid = r.valid_points;
     EXPECT_GT(r.valid_points, 100000);
+    EXPECT_GE(target->engine().primitives().size(), 2u) << "the box and the table are modelled";
+    EXPECT_GT(r.mesh_faces, 100000);
     EXPECT_NEAR(r.valid_points, first_valid, first_valid / 100) << "only the noise differs";
   }
   stop = true;

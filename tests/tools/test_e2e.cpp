@@ -161,6 +161,12 @@ TEST_F(PlateScan, ReplayGivesTheSameDisparityAndPointCount) {
   EXPECT_EQ(cv::countNonZero(a != b), 0) << "replayed disparity differs";
   EXPECT_EQ(JsonNumber(Slurp(dir_ + "/scan/result.json"), "valid_points"),
             JsonNumber(Slurp(dir_ + "/replay/result.json"), "valid_points"));
+  // The workpiece model runs the same way on a replayed capture.
+  const nlohmann::json a_prims = nlohmann::json::parse(Slurp(dir_ + "/scan/result.json"))["primitives"];
+  const nlohmann::json b_prims = nlohmann::json::parse(Slurp(dir_ + "/replay/result.json"))["primitives"];
+  ASSERT_GE(a_prims.size(), 1u);
+  EXPECT_EQ(a_prims, b_prims) << "replay modelled the workpiece differently";
+  EXPECT_TRUE(fs::exists(dir_ + "/replay/mesh.ply"));
 }
 
 // A copy of the saved capture, damaged by `damage`, must be refused.

@@ -98,6 +98,7 @@ Status LinuxTarget::Configure(const LinuxDevicesConfig& devices, const StereoCal
   d.camera_trigger = trigger_.get();
   d.scan_request = scan_request_.get();
   d.clock = clock_;
+  d.free_running = !devices_.trigger;
   SH_TRY(engine_.Configure(calib, rect, config, plan, d, &pool_));
   return engine_.Start();
 }

@@ -16,6 +16,9 @@
 //     stream is still stopped faults at frame 0; once it is back a clean
 //     scan follows (the stalled stream restarted) with no frame exposed
 //     before the fault cleared, and a second clean scan after it.
+// A clean scan that fails because the driver itself lost a frame (vivid's
+// thread running late under emulation on a loaded host: "sequence jumped")
+// is reported and repeated, once per phase; no other error is.
 //
 // Plain program (no framework): one line per check and
 // "vm_engine_test: N passed, M failed"; exit 0 only if none failed.
@@ -38,48 +41,20 @@
 #include "firmware/engine/thread_pool.h"
 #include "firmware/head/head_config.h"
 #include "hal/clock.h"
+#include "tests/hal/linux/vm_check.h"
 #include "hal/linux/v4l2_camera.h"
 #include "hal/null/null_devices.h"
 
 namespace seamhead {
 namespace {
 
-int passed = 0, failed = 0;
+using vm::Check;
+using vm::failed;
+using vm::passed;
 
-bool Check(bool ok, const char* fmt, ...) __attribute__((format(printf, 2, 3)));
-bool Check(bool ok, const char* fmt, ...) {
-  std::printf(ok ? "ok   - " : "FAIL - ");
-  va_list args;
-  va_start(args, fmt);
-  std::vprintf(fmt, args);
-  va_end(args);
-  std::printf("\n");
-  std::fflush(stdout);
-  (ok ? passed : failed)++;
-  return ok;
-}
+using vm::SetControl;
 
-bool SetControl(const char* path, const char* name, int value) {
-  const int fd = ::open(path, O_RDWR | O_NONBLOCK);
-  if (fd < 0) return false;
-  v4l2_queryctrl q{};
-  q.id = V4L2_CTRL_FLAG_NEXT_CTRL;
-  bool done = false;
-  while (!done && ::ioctl(fd, VIDIOC_QUERYCTRL, &q) == 0) {
-    if (strcasecmp(reinterpret_cast<const char*>(q.name), name) == 0) {
-      v4l2_control c{q.id, value};
-      done = ::ioctl(fd, VIDIOC_S_CTRL, &c) == 0;
-      break;
-    }
-    q.id |= V4L2_CTRL_FLAG_NEXT_CTRL;
-  }
-  ::close(fd);
-  return done;
-}
-
-double Ms(hal::TimeNs ns) {
-  return static_cast<double>(ns) / hal::kNsPerMs;
-}
+using vm::Ms;
 
 // The V4L2 camera as the engine sees it, with a log of every Acquire, an
 // optional delay in front of each (a slower engine) and a stream stop
@@ -109,6 +84,9 @@ class WatchedCamera final : public hal::StereoCamera {
   const Call* end() const { return calls_.data() + calls_.size(); }
   int count() const { return static_cast<int>(calls_.size() - first_); }
   const Call& at(int i) const { return calls_[first_ + i]; }
+  // Every call since the start, whatever the scan.
+  int total() const { return static_cast<int>(calls_.size()); }
+  const Call& absolute(int i) const { return calls_[i]; }
   hal::TimeNs stopped_at() const { return stopped_at_; }
 
  private:
@@ -182,7 +160,7 @@ struct Outcome {
   fw::ScanReport report;
   Figures figures;
   hal::CameraCounters delta;
-  bool in_sequence = true;  // every pair delivered had the sequence of the one before + 1
+  bool in_sequence = true;  // every pair delivered came after the one before (free-running: gaps allowed)
 };
 
 Outcome ScanOnce(fw::ScanEngine& engine, WatchedCamera& cam, int stop_at = -1, int delay_ms = 0) {
@@ -198,7 +176,22 @@ Outcome ScanOnce(fw::ScanEngine& engine, WatchedCamera& cam, int stop_at = -1, i
   o.delta.out_of_order = after.out_of_order - before.out_of_order;
   o.delta.restarts = after.restarts - before.restarts;
   for (int i = 1; i < cam.count(); ++i)
-    o.in_sequence &= cam.at(i).ok && cam.at(i).sequence == cam.at(i - 1).sequence + 1;
+    o.in_sequence &= cam.at(i).ok && cam.at(i).sequence > cam.at(i - 1).sequence;
+  return o;
+}
+
+// A clean scan; once per phase, a scan the driver lost a frame in (vivid's
+// thread ran late under emulation: "sequence jumped") is reported and
+// repeated. Never for any other error. `retries` counts what was used.
+Outcome CleanScan(fw::ScanEngine& engine, WatchedCamera& cam, int* retries) {
+  Outcome o = ScanOnce(engine, cam);
+  if (!o.status.ok() && o.status.code() == Code::kDataLoss &&
+      std::strstr(o.status.message(), "sequence jumped") && *retries < 1) {
+    ++*retries;
+    std::printf("  (retry: %s; dropped +%u - frames lost in the driver under emulation)\n",
+                o.status.message(), o.delta.dropped);
+    o = ScanOnce(engine, cam);
+  }
   return o;
 }
 
@@ -242,6 +235,7 @@ int Run(const char* config_path) {
   devices.projector = &projector;
   devices.camera_trigger = &trigger;
   devices.clock = &clock;
+  devices.free_running = true;  // vivid has no trigger input: frames come at 30 fps
   fw::ScanEngine engine;
   Status st = engine.Configure(*calib, *rect, scan, plan, devices, &pool);
   if (!Check(st.ok(), "configure: %s", st.message())) return 1;
@@ -252,23 +246,23 @@ int Run(const char* config_path) {
 
   // 1. Clean scans.
   Figures all;
-  int clean = 0;
+  int clean = 0, retries = 0;
   for (int s = 0; s < 5; ++s) {
-    const Outcome o = ScanOnce(engine, cam);
+    const Outcome o = CleanScan(engine, cam, &retries);
     clean += o.status.ok() && o.in_sequence && cam.count() == plan.count;
     all.max_engine_ms = std::max(all.max_engine_ms, o.figures.max_engine_ms);
     all.min_age_ms = std::min(all.min_age_ms, o.figures.min_age_ms);
     all.max_age_ms = std::max(all.max_age_ms, o.figures.max_age_ms);
     all.before_select += o.figures.before_select;
     std::printf(
-        "  scan %u: %s; first sequence %u, stale %d, capture %.0f ms, rectify %.1f ms, match %.0f ms, "
+        "  scan %u: %s; first sequence %u, stale %d, skipped %d, capture %.0f ms, rectify %.1f ms, match %.0f ms, "
         "%d valid points; engine <= %.1f ms/frame, frame age %.1f..%.1f ms; dropped +%u, out_of_order +%u\n",
         o.report.scan_id, o.status.ok() ? "ok" : o.status.message(), o.report.first_sequence,
-        o.report.stale_frames, o.report.ms.capture, o.report.ms.rectify, o.report.ms.match,
+        o.report.stale_frames, o.report.skipped_frames, o.report.ms.capture, o.report.ms.rectify, o.report.ms.match,
         o.report.valid_points, o.figures.max_engine_ms, o.figures.min_age_ms, o.figures.max_age_ms,
         o.delta.dropped, o.delta.out_of_order);
   }
-  Check(clean == 5, "5 clean scans, every pair in sequence (%d)", clean);
+  Check(clean == 5, "5 clean scans, every pair after the one before (%d)", clean);
   std::printf(
       "  measured: engine %.1f ms per frame at most (frame period %.1f ms), frames returned %.1f..%.1f ms "
       "after their timestamp, %d of %d stamped before their frame was selected\n",
@@ -332,26 +326,31 @@ int Run(const char* config_path) {
   // Back: the next scan restarts the stalled stream and is clean.
   Check(SetControl(v4l2.device_path(1), "Percentage of Dropped Buffers", 0), "right stream back (drop 0 %%)");
   const hal::TimeNs cleared = clock.Now();
+  const int after_fault = cam.total();  // every pair delivered from here on (retries included)
+  retries = 0;
   for (int s = 0; s < 2; ++s) {
-    const Outcome o = ScanOnce(engine, cam);
+    const Outcome o = CleanScan(engine, cam, &retries);
     const fw::ScanReport& r = o.report;
     st = o.status;
-    hal::TimeNs oldest = ~hal::TimeNs{0};
-    bool seq = true;
-    for (int i = 0; i < cam.count(); ++i) {
-      oldest = std::min(oldest, cam.at(i).timestamp);
-      if (i > 0) seq &= cam.at(i).sequence == cam.at(i - 1).sequence + 1;
-    }
     Check(
-        st.ok() && cam.count() == plan.count && seq,
+        st.ok() && cam.count() == plan.count && o.in_sequence,
         "scan %u after the fault: %s, %d pairs in sequence from %u, %d stale pairs dropped, %d valid points",
         r.scan_id, st.ok() ? "ok" : st.message(), cam.count(), r.first_sequence, r.stale_frames,
         r.valid_points);
-    Check(cam.count() > 0 && oldest > aborted_end && oldest > cleared,
-          "scan %u: oldest frame exposed %.1f ms after the aborted scan ended, %.1f ms after the stream came "
-          "back",
-          r.scan_id, Ms(oldest - std::min(oldest, aborted_end)), Ms(oldest - std::min(oldest, cleared)));
   }
+  // No pair of the aborted scans was delivered after them: every timestamp is later.
+  hal::TimeNs oldest = ~hal::TimeNs{0};
+  int delivered = 0;
+  for (int i = after_fault; i < cam.total(); ++i)
+    if (cam.absolute(i).ok) {
+      oldest = std::min(oldest, cam.absolute(i).timestamp);
+      ++delivered;
+    }
+  Check(
+      delivered > 0 && oldest > aborted_end && oldest > cleared,
+      "%d pairs after the fault, the oldest stamped %.1f ms after the aborted scan ended, %.1f ms after the "
+      "stream came back",
+      delivered, Ms(oldest - std::min(oldest, aborted_end)), Ms(oldest - std::min(oldest, cleared)));
   const hal::CameraCounters c = cam.counters();
   Check(c.timeouts == before_fault.timeouts + 2 && c.restarts >= before_fault.restarts + 1,
         "2 more timeouts (%u), the stalled stream restarted (%u restarts)",

@@ -13,6 +13,7 @@
 #include <cstdio>
 
 #include "hal/clock.h"
+#include "tests/hal/linux/vm_check.h"
 #include "hal/linux/gpio_projector.h"
 #include "hal/linux/gpiod_line.h"
 
@@ -23,24 +24,11 @@ using linux_hal::GpioIn;
 using linux_hal::GpioLineConfig;
 using linux_hal::GpioOut;
 
-int passed = 0, failed = 0;
+using vm::Check;
+using vm::failed;
+using vm::passed;
 
-bool Check(bool ok, const char* fmt, ...) __attribute__((format(printf, 2, 3)));
-bool Check(bool ok, const char* fmt, ...) {
-  std::printf(ok ? "ok   - " : "FAIL - ");
-  va_list args;
-  va_start(args, fmt);
-  std::vprintf(fmt, args);
-  va_end(args);
-  std::printf("\n");
-  std::fflush(stdout);
-  (ok ? passed : failed)++;
-  return ok;
-}
-
-double Ms(hal::TimeNs ns) {
-  return static_cast<double>(ns) / hal::kNsPerMs;
-}
+using vm::Ms;
 
 GpioLineConfig Line(const char* chip, int offset, bool active_low = false) {
   GpioLineConfig c;

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "hal/clock.h"
+#include "tests/hal/linux/vm_check.h"
 #include "hal/linux/v4l2_camera.h"
 
 namespace seamhead {
@@ -29,43 +30,13 @@ using linux_hal::V4l2CameraConfig;
 using linux_hal::V4l2Format;
 using linux_hal::V4l2StereoCamera;
 
-int passed = 0, failed = 0;
+using vm::Check;
+using vm::failed;
+using vm::passed;
 
-bool Check(bool ok, const char* fmt, ...) __attribute__((format(printf, 2, 3)));
-bool Check(bool ok, const char* fmt, ...) {
-  std::printf(ok ? "ok   - " : "FAIL - ");
-  va_list args;
-  va_start(args, fmt);
-  std::vprintf(fmt, args);
-  va_end(args);
-  std::printf("\n");
-  std::fflush(stdout);
-  (ok ? passed : failed)++;
-  return ok;
-}
+using vm::SetControl;
 
-// Sets a vivid control by name on `path` through its own file descriptor.
-bool SetControl(const char* path, const char* name, int value) {
-  const int fd = ::open(path, O_RDWR | O_NONBLOCK);
-  if (fd < 0) return false;
-  v4l2_queryctrl q{};
-  q.id = V4L2_CTRL_FLAG_NEXT_CTRL;
-  bool done = false;
-  while (!done && ::ioctl(fd, VIDIOC_QUERYCTRL, &q) == 0) {
-    if (strcasecmp(reinterpret_cast<const char*>(q.name), name) == 0) {
-      v4l2_control c{q.id, value};
-      done = ::ioctl(fd, VIDIOC_S_CTRL, &c) == 0;
-      break;
-    }
-    q.id |= V4L2_CTRL_FLAG_NEXT_CTRL;
-  }
-  ::close(fd);
-  return done;
-}
-
-double Ms(hal::TimeNs ns) {
-  return static_cast<double>(ns) / hal::kNsPerMs;
-}
+using vm::Ms;
 
 V4l2CameraConfig VividConfig() {
   V4l2CameraConfig c;
