@@ -191,6 +191,23 @@ TEST(ScanEngine, LostFramesAreDataLoss) {
   EXPECT_EQ(f.engine.state(), fw::ScanEngine::State::kFault);
 }
 
+TEST(ScanEngine, FreeRunningCamerasMayHaveSequenceGapsTriggeredOnesMayNot) {
+  Fixture f;
+  f.trigger.OnRising(mock::MockStereoCamera::Expose, &f.camera);
+  const StereoCalibration c = SmallCalibration();
+  auto rect = ComputeRectification(c, 0.0);
+  ASSERT_TRUE(rect.ok());
+  hal::Devices d = f.devices();
+  d.free_running = true;
+  ASSERT_TRUE(f.engine.Configure(c, *rect, f.config, f.plan, d).ok());
+  ASSERT_TRUE(f.engine.Start().ok());
+  f.camera.InjectSequenceJumpAt(4);  // the camera ran on: three frames went by unused
+  fw::ScanReport r;
+  const Status s = f.engine.Scan(&r);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(r.skipped_frames, 3);
+}
+
 TEST(ScanEngine, AGarbageFrameIsDataLossNamingFrameAndCamera) {
   Fixture f;
   ASSERT_TRUE(f.Configure().ok());
