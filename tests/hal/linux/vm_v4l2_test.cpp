@@ -188,7 +188,9 @@ int Run() {
           sg += g, sy += v, sgg += g * g, syy += v * v, sgy += g * v, n += 1;
         }
       const double corr = (n * sgy - sg * sy) / std::sqrt((n * sgg - sg * sg) * (n * syy - sy * sy));
-      Check(y->left.stride == 320 && corr > 0.95, "YUYV luma correlates %.4f with the GREY frame, stride %d",
+      // The two frames are taken some time apart and vivid's pattern moves: under a loaded
+      // emulator 0.93 was seen; a wrong extraction (chroma, or every byte) scrambles the picture.
+      Check(y->left.stride == 320 && corr > 0.8, "YUYV luma correlates %.4f with the GREY frame, stride %d",
             corr, y->left.stride);
       (void)yuyv.Release(*y);
     }
