@@ -23,5 +23,13 @@ add_library(seamhead_algo STATIC
   fit_cylinder.cpp
   min_area_rect.cpp
   segmentation.cpp
-  workpiece_model.cpp)
+  workpiece_model.cpp
+  seam_morphology.cpp
+  seam_canny.cpp
+  seam_spline.cpp
+  seam_features.cpp
+  seam_stereo.cpp
+  bspline.cpp
+  seam_intersect.cpp
+  seam_offset.cpp)
 target_link_libraries(seamhead_algo PUBLIC seamhead_core Eigen3::Eigen)

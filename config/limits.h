@@ -27,3 +27,15 @@ inline constexpr int kMaxPrimitives = kMaxRegions;   // workpiece model: one pri
 inline constexpr int kMaxFitPoints = 65536;          // points gathered for one surface fit
 
 }  // namespace seamhead::limits
+
+// Weld seam (algo/seam_*.h, algo/bspline.h).
+namespace seamhead::limits {
+
+inline constexpr int kMaxSeamPieces = 32;            // seam pieces of one image; pieces of one 3-D seam
+inline constexpr int kMaxSeamRowCandidates = 64;     // edge pairs kept in one image row while tracing
+inline constexpr int kMaxSeamSamples = 8192;         // 2-D samples (rows) of all pieces of one image
+inline constexpr int kMaxSeamPoints = 8192;          // 3-D seam points of one scan
+inline constexpr int kMaxSeamControlPoints = 512;    // B-spline control points of one seam curve
+inline constexpr int kMaxSeamPathPoints = 4096;      // resampled points of one seam path (4 m at 1 mm)
+
+}  // namespace seamhead::limits

@@ -22,6 +22,11 @@ add_executable(unit_tests
   algo/test_fit.cpp
   algo/test_segmentation.cpp
   algo/test_workpiece_model.cpp
+  algo/test_seam_features.cpp
+  algo/test_seam_stereo.cpp
+  algo/test_seam_curve.cpp
+  algo/test_seam_intersect.cpp
+  algo/test_seam_offset.cpp
   hal/test_hal_sim.cpp
   hal/test_replay_head.cpp
   hal/test_null.cpp
@@ -49,6 +54,11 @@ if(NOT SEAMHEAD_SANITIZE)
   target_link_libraries(workpiece_alloc_tests PRIVATE seamhead_algo GTest::gtest GTest::gtest_main)
   target_compile_definitions(workpiece_alloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
   gtest_discover_tests(workpiece_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system)
+  add_executable(seam_alloc_tests algo/test_seam_no_alloc.cpp support/alloc_counter.cpp)
+  target_include_directories(seam_alloc_tests PRIVATE support)
+  target_link_libraries(seam_alloc_tests PRIVATE seamhead_algo GTest::gtest GTest::gtest_main)
+  target_compile_definitions(seam_alloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+  gtest_discover_tests(seam_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system)
 endif()
 
 # A calibration recovered by the simulated chain, made once per suite and
