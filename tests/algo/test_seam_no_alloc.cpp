@@ -25,13 +25,7 @@ namespace {
 
 constexpr int kW = 1280, kH = 1024;
 
-void ForbidEigenMalloc(bool forbid) {
-#ifdef EIGEN_RUNTIME_NO_MALLOC
-  Eigen::internal::set_is_malloc_allowed(!forbid);
-#else
-  (void)forbid;
-#endif
-}
+using test::ForbidEigenMalloc;
 
 // A vertical S-shaped dark gap, shifted by `shift` px (the right image), on a noisy texture.
 std::vector<std::uint8_t> Image(double shift, std::uint32_t seed) {

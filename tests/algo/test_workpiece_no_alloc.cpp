@@ -22,13 +22,7 @@ namespace {
 
 constexpr int kW = 1280, kH = 1024;
 
-void ForbidEigenMalloc(bool forbid) {
-#ifdef EIGEN_RUNTIME_NO_MALLOC
-  Eigen::internal::set_is_malloc_allowed(!forbid);
-#else
-  (void)forbid;
-#endif
-}
+using test::ForbidEigenMalloc;
 
 TEST(WorkpieceNoAlloc, RunAllocatesNothingAfterConfigure) {
   const test::Camera cam = test::Camera::LookAt({-150, -300, 420}, {0, 0, 40}, kW, kH, 1400);

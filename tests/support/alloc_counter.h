@@ -5,6 +5,10 @@
 
 #include <cstddef>
 
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+#include <Eigen/Core>
+#endif
+
 namespace seamhead::test {
 
 // Allocations by scan-path threads (the scan thread and the worker pool:
@@ -13,5 +17,15 @@ std::size_t AllocationCount();
 // Allocations by threads that declared themselves service threads
 // (controller link, web server): they may allocate.
 std::size_t ServiceAllocationCount();
+
+// With EIGEN_RUNTIME_NO_MALLOC defined, makes any Eigen heap allocation an
+// assertion failure while `forbid` is true (else does nothing).
+inline void ForbidEigenMalloc(bool forbid) {
+#ifdef EIGEN_RUNTIME_NO_MALLOC
+  Eigen::internal::set_is_malloc_allowed(!forbid);
+#else
+  (void)forbid;
+#endif
+}
 
 }  // namespace seamhead::test
