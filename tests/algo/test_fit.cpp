@@ -101,7 +101,8 @@ TEST(FitPlane, AgreesWithOpen3d) {
   while (std::fgets(line, sizeof line, pipe)) out += line;
   const int rc = ::pclose(pipe);
   std::remove(path.c_str());
-  if (WIFEXITED(rc) && WEXITSTATUS(rc) == 77) GTEST_SKIP() << out;
+  if (WIFEXITED(rc) && WEXITSTATUS(rc) == 77)
+    GTEST_SKIP() << "python3-open3d is not installed (scripts/install-deps brings it): " << out;
   std::printf("%s", out.c_str());
   EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << out;
 }
