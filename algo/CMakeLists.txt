@@ -31,5 +31,7 @@ add_library(seamhead_algo STATIC
   seam_stereo.cpp
   bspline.cpp
   seam_intersect.cpp
-  seam_offset.cpp)
+  seam_offset.cpp
+  seam_lap.cpp
+  seam_extract.cpp)
 target_link_libraries(seamhead_algo PUBLIC seamhead_core Eigen3::Eigen)

@@ -226,6 +226,8 @@ Status CheckSeamAgainstSurface(const PointGrid& grid, const SeamSurfaceConfig& c
         continue;
       }
       const Eigen::Vector3d sl = al + bl * p.left_x, sr = ar + br * p.right_x;
+      p.surface_left_mm = sl;
+      p.surface_right_mm = sr;
       const Eigen::Vector3d u = sr - sl;
       const double len = u.norm();
       const Eigen::Vector3d v = p.position_mm - sl;

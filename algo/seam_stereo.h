@@ -46,6 +46,8 @@ struct SeamPoint3D {
   Eigen::Vector3d tangent = Eigen::Vector3d::UnitX();  // unit, along increasing rows
   double gap_mm = 0;                                   // edge to edge across the tangent
   double surface_dist_mm = 0;     // distance to the bridged surface (after CheckSeamAgainstSurface)
+  // The surface on each side extrapolated to the gap edge (kOnSurface / kOffSurface points only).
+  Eigen::Vector3d surface_left_mm = Eigen::Vector3d::Zero(), surface_right_mm = Eigen::Vector3d::Zero();
   float row = 0;                  // rectified left row
   float left_x = 0, right_x = 0;  // gap edges in the left image, px
   float quality = 0;

@@ -37,5 +37,6 @@ inline constexpr int kMaxSeamSamples = 8192;         // 2-D samples (rows) of al
 inline constexpr int kMaxSeamPoints = 8192;          // 3-D seam points of one scan
 inline constexpr int kMaxSeamControlPoints = 512;    // B-spline control points of one seam curve
 inline constexpr int kMaxSeamPathPoints = 4096;      // resampled points of one seam path (4 m at 1 mm)
+inline constexpr int kMaxSeams = 16;                 // seams (and seam pieces) reported by one scan
 
 }  // namespace seamhead::limits

@@ -37,3 +37,18 @@ workpiece:
   max_angle_deg: 10        # region growing: normal vs the region's plane
   max_distance_mm: 1.0     # region growing: point vs the region's plane
   min_region_pixels: 200   # smaller regions get no primitive
+seams:                     # weld seams: result.json `seams`, seam_<i>.csv (docs/result.md)
+  enabled: true
+  butt: true               # a visible gap, found in the uniformly lit images
+  gapless: true            # fillet, lap and saddle joints from the workpiece model
+  spacing_mm: 1.0          # path points along arc length
+  min_length_mm: 10        # shorter pieces are dropped
+  max_gap_px: 10           # widest gap in the image, px
+  min_contrast_dn: 15      # gap darkness against the surface beside it (bottom-hat DN)
+  surface_tolerance_mm: 0.5
+  smoothing_mm: 4          # B-spline smoothing scale
+# job:                     # a taught seam and fit-up tolerances (docs/config.md)
+#   taught_seam: taught.csv
+#   gap_mm: [0.5, 2.5]
+#   max_mismatch_mm: 0.5
+#   max_deviation_mm: 1.0

@@ -15,6 +15,7 @@ target_link_libraries(seamhead_fw PUBLIC seamhead_algo seamhead_hal Threads::Thr
 add_library(seamhead_fw_config STATIC
   config/yaml_reader.cpp
   config/config_files.cpp
+  config/seam_file.cpp
   head/head_config.cpp)
 target_link_libraries(seamhead_fw_config PUBLIC seamhead_fw yaml-cpp)
 

@@ -27,13 +27,16 @@ add_executable(unit_tests
   algo/test_seam_curve.cpp
   algo/test_seam_intersect.cpp
   algo/test_seam_offset.cpp
+  algo/test_seam_lap.cpp
   hal/test_hal_sim.cpp
+  hal/test_sim_gaps.cpp
   hal/test_replay_head.cpp
   hal/test_null.cpp
   firmware/test_scan_engine.cpp
   firmware/test_config.cpp
   firmware/test_thread_pool.cpp
-  tools/test_registration.cpp)
+  tools/test_registration.cpp
+  tools/test_sim_eval_seams.cpp)
 target_include_directories(unit_tests PRIVATE support)
 target_link_libraries(unit_tests PRIVATE seamhead_tools seamhead_hal_mock seamhead_hal_null GTest::gtest GTest::gtest_main)
 target_compile_definitions(unit_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
@@ -59,6 +62,12 @@ if(NOT SEAMHEAD_SANITIZE)
   target_link_libraries(seam_alloc_tests PRIVATE seamhead_algo GTest::gtest GTest::gtest_main)
   target_compile_definitions(seam_alloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
   gtest_discover_tests(seam_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system)
+  # The same file with SEAMHEAD_ALLOC_COUNTER holds only the lap finder's allocation test.
+  add_executable(seam_lap_alloc_tests algo/test_seam_lap.cpp support/alloc_counter.cpp)
+  target_include_directories(seam_lap_alloc_tests PRIVATE support)
+  target_link_libraries(seam_lap_alloc_tests PRIVATE seamhead_algo GTest::gtest GTest::gtest_main)
+  target_compile_definitions(seam_lap_alloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC SEAMHEAD_ALLOC_COUNTER)
+  gtest_discover_tests(seam_lap_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system)
 endif()
 
 # A calibration recovered by the simulated chain, made once per suite and
@@ -79,6 +88,15 @@ gtest_discover_tests(workpiece_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS syst
   FIXTURES_REQUIRED recovered_calibration
   ENVIRONMENT SEAMHEAD_RECOVERED_CALIB=${SEAMHEAD_RECOVERED_DIR}/calib.yaml)
 
+# Weld seams end to end on the reference seam scenes.
+add_executable(seam_tests tools/test_seams.cpp)
+target_include_directories(seam_tests PRIVATE support)
+target_link_libraries(seam_tests PRIVATE seamhead_core Eigen3::Eigen nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+target_compile_definitions(seam_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
+add_dependencies(seam_tests seamhead)
+gtest_discover_tests(seam_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system TIMEOUT 600
+  FIXTURES_REQUIRED recovered_calibration
+  ENVIRONMENT SEAMHEAD_RECOVERED_CALIB=${SEAMHEAD_RECOVERED_DIR}/calib.yaml)
 # The head's executable: scans like the CLI, links no OpenCV.
 add_executable(head_tests firmware/test_head.cpp)
 target_include_directories(head_tests PRIVATE support)

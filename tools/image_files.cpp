@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "tools/cv_image.h"
 
@@ -71,6 +72,40 @@ Status WriteLabelImage(const std::string& path, ImageView<const std::int32_t> la
       const std::uint32_t hsh = l * 2654435761u;  // well-spread colours, stable per label
       img.at<cv::Vec3b>(y, x) = cv::Vec3b(64 + (hsh >> 8) % 192, 64 + (hsh >> 16) % 192, 64 + (hsh >> 24) % 192);
     }
+  return Write(path, img);
+}
+
+Status WriteSeamOverlay(const std::string& path, Gray8 image, const SeamSet& seams,
+                        const Eigen::Matrix<double, 3, 4>& P1, const Eigen::Matrix4d& robot_from_rect) {
+  cv::Mat img;
+  cv::cvtColor(AsMat(image), img, cv::COLOR_GRAY2BGR);
+  const Eigen::Matrix4d rect_from_robot = robot_from_rect.inverse();
+  // One colour per seam type (BGR): butt red, fillet green, lap cyan, saddle yellow.
+  const cv::Scalar colour[4] = {{40, 40, 255}, {40, 220, 40}, {230, 200, 0}, {0, 220, 255}};
+  for (std::size_t i = 0; i < seams.seams().size(); ++i) {
+    const Seam& s = seams.seams()[i];
+    cv::Point prev;
+    bool has_prev = false;
+    for (const SeamPathPoint& p : seams.points(s)) {
+      const Eigen::Vector3d x = P1 * (rect_from_robot * p.position_mm.homogeneous());
+      if (!(x.z() > 0)) {
+        has_prev = false;
+        continue;
+      }
+      const cv::Point q(static_cast<int>(std::lround(x.x() / x.z())), static_cast<int>(std::lround(x.y() / x.z())));
+      if (has_prev) cv::line(img, prev, q, colour[static_cast<int>(s.type)], 2, cv::LINE_AA);
+      prev = q;
+      has_prev = true;
+    }
+    if (s.count > 0) {
+      const SeamPathPoint& p0 = seams.points(s)[0];
+      const Eigen::Vector3d x = P1 * (rect_from_robot * p0.position_mm.homogeneous());
+      if (x.z() > 0)
+        cv::putText(img, std::to_string(i) + " " + SeamTypeName(s.type),
+                    cv::Point(static_cast<int>(x.x() / x.z()) + 8, static_cast<int>(x.y() / x.z()) + 4),
+                    cv::FONT_HERSHEY_SIMPLEX, 0.6, colour[static_cast<int>(s.type)], 2, cv::LINE_AA);
+    }
+  }
   return Write(path, img);
 }
 

@@ -3,10 +3,12 @@
 // error map, 8-bit gray frames, and a raw float dump.
 #pragma once
 
+#include <Eigen/Core>
 #include <string>
 
 #include "algo/core/image.h"
 #include "algo/core/status.h"
+#include "algo/seam_path.h"
 #include "algo/sssd.h"
 #include "firmware/result/result_json.h"
 
@@ -26,6 +28,10 @@ Status WriteFloatImage(const std::string& path, ImageView<const float> img);
 
 // A colour per region label (0: black), for people to see a segmentation.
 Status WriteLabelImage(const std::string& path, ImageView<const std::int32_t> labels);
+
+// The seams drawn over the rectified left image (colour per type, index and type at the start).
+Status WriteSeamOverlay(const std::string& path, Gray8 image, const SeamSet& seams,
+                        const Eigen::Matrix<double, 3, 4>& P1, const Eigen::Matrix4d& robot_from_rect);
 
 // 8-bit gray PNG.
 Status WriteGrayPng(const std::string& path, Gray8 image);

@@ -1,7 +1,8 @@
 # A saddle joint: a branch pipe (radius 35 mm) meeting a header pipe
 # (radius 60 mm, 360 mm long) at right angles, both lying on a table, both
 # pipes' ends in view; the head looks down on the joint. Robot base frame,
-# mm. Truth for the workpiece model: the two cylinders (and the table plane).
+# mm. Truth for the workpiece model: the two cylinders (and the table plane);
+# for the seam evaluation: their intersection curve (the saddle weld).
 name: saddle
 objects:
   - type: plane
@@ -20,3 +21,6 @@ objects:
     position_mm: [0, 50, -40]
     rotation_deg: [90, 0, 0]
     material: {albedo: 0.45, specular: 0.2, shininess: 200}
+seams:                                      # the weld: where the branch meets the header
+  - type: saddle
+    intersection: [1, 2]

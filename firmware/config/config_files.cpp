@@ -1,9 +1,12 @@
 #include "firmware/config/config_files.h"
 
+#include <algorithm>
 #include <cmath>
+#include <memory>
 
 #include "algo/geometry.h"
 #include "config/limits.h"
+#include "firmware/config/seam_file.h"
 #include "hal/digital_io.h"
 
 namespace seamhead::fw {
@@ -116,6 +119,53 @@ Result<ScanConfig> ReadScanConfig(const YamlNode& root, const std::string& path)
     SH_ASSIGN_OR_RETURN(w.plane_max_rms_mm, p.Number("plane_max_rms_mm", w.plane_max_rms_mm));
     SH_ASSIGN_OR_RETURN(w.cylinder_max_rms_mm, p.Number("cylinder_max_rms_mm", w.cylinder_max_rms_mm));
     if (Status s = ValidateWorkpieceConfig(w); !s.ok()) return p.Error(nullptr, s.message());
+  }
+  if (root.Has("seams")) {
+    SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("seams"));
+    SeamExtractConfig& e = c.seams;
+    SH_ASSIGN_OR_RETURN(c.seams_enabled, p.Boolean("enabled", c.seams_enabled));
+    SH_ASSIGN_OR_RETURN(e.butt, p.Boolean("butt", e.butt));
+    SH_ASSIGN_OR_RETURN(e.gapless, p.Boolean("gapless", e.gapless));
+    SH_ASSIGN_OR_RETURN(e.spacing_mm, p.Number("spacing_mm", e.spacing_mm));
+    SH_ASSIGN_OR_RETURN(e.min_length_mm, p.Number("min_length_mm", e.min_length_mm));
+    SH_ASSIGN_OR_RETURN(e.features.min_width_px, p.Number("min_gap_px", e.features.min_width_px));
+    SH_ASSIGN_OR_RETURN(e.features.max_width_px, p.Number("max_gap_px", e.features.max_width_px));
+    SH_ASSIGN_OR_RETURN(e.features.min_contrast, p.Integer("min_contrast_dn", e.features.min_contrast));
+    SH_ASSIGN_OR_RETURN(e.surface.tolerance_mm, p.Number("surface_tolerance_mm", e.surface.tolerance_mm));
+    SH_ASSIGN_OR_RETURN(e.curve.smoothing_mm, p.Number("smoothing_mm", e.curve.smoothing_mm));
+    SH_ASSIGN_OR_RETURN(e.curve.control_spacing_mm, p.Number("control_spacing_mm", e.curve.control_spacing_mm));
+    if (e.features.max_width_px >= e.features.bottom_hat.width)
+      e.features.bottom_hat.width = e.features.bottom_hat.height = 2 * static_cast<int>(e.features.max_width_px) + 3;
+    if (Status s = ValidateSeamExtractConfig(e); !s.ok()) return p.Error(nullptr, s.message());
+  }
+  if (root.Has("job")) {
+    SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("job"));
+    FitUpConfig& f = c.fit_up;
+    if (p.Has("taught_seam")) {
+      SH_ASSIGN_OR_RETURN(std::string file, p.String("taught_seam"));
+      // Relative to the folder of the scan configuration.
+      if (!file.empty() && file[0] != '/') {
+        const std::size_t slash = path.find_last_of('/');
+        if (slash != std::string::npos) file = path.substr(0, slash + 1) + file;
+      }
+      Result<std::vector<Eigen::Vector3d>> taught = LoadSeamPoints(file);
+      if (!taught.ok()) return p.Error("taught_seam", taught.status().message());
+      std::shared_ptr<Eigen::Vector3d[]> pts(new Eigen::Vector3d[taught.value().size()]);
+      std::copy(taught.value().begin(), taught.value().end(), pts.get());
+      f.taught_mm = pts;
+      f.taught_points = static_cast<int>(taught.value().size());
+      f.taught_file = file;
+    }
+    if (p.Has("gap_mm")) {
+      SH_ASSIGN_OR_RETURN(std::vector<double> g, p.Numbers("gap_mm", 2));
+      if (!(g[0] >= 0 && g[1] > g[0])) return p.Error("gap_mm", "must be [min, max] with 0 <= min < max");
+      f.min_gap_mm = g[0];
+      f.max_gap_mm = g[1];
+    }
+    SH_ASSIGN_OR_RETURN(f.max_mismatch_mm, p.Number("max_mismatch_mm", f.max_mismatch_mm));
+    SH_ASSIGN_OR_RETURN(f.max_deviation_mm, p.Number("max_deviation_mm", f.max_deviation_mm));
+    if (!(f.max_mismatch_mm >= 0)) return p.Error("max_mismatch_mm", "must not be negative");
+    if (!(f.max_deviation_mm > 0)) return p.Error("max_deviation_mm", "must be positive");
   }
   if (root.Has("rectify")) {
     SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("rectify"));

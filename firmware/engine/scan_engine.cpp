@@ -207,8 +207,10 @@ Status ScanEngine::Scan(ScanReport* report) {
   }
   const int uniform = plan_.Find(hal::Illumination::kUniform);
   const Gray8 gray = rect_[2 * (uniform >= 0 ? uniform : 0)].view();
+  // Seam features need the uniformly lit pair; without one there are no butt seams.
+  const Gray8 gray_right = uniform >= 0 ? rect_[2 * uniform + 1].view() : Gray8{};
   if (Status s = pipeline_.Run({match_left_.data(), static_cast<std::size_t>(n)},
-                               {match_right_.data(), static_cast<std::size_t>(n)}, gray, &r);
+                               {match_right_.data(), static_cast<std::size_t>(n)}, gray, gray_right, &r);
       !s.ok())
     return Fail(s);
   r.ms.total = static_cast<double>(clock.Now() - t_start) / hal::kNsPerMs;

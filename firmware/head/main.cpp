@@ -13,6 +13,7 @@
 #include "config/limits.h"
 #include "firmware/config/config_files.h"
 #include "firmware/head/head_config.h"
+#include "firmware/config/seam_file.h"
 #include "firmware/result/ply.h"
 #include "firmware/result/result_json.h"
 #include "firmware/targets/linux/linux_target.h"
@@ -68,6 +69,7 @@ int ScanOnce(fw::ScanEngine& engine, const fw::HeadConfig& config, const std::st
     if (Status s = fw::WritePly(out + "/cloud.ply", engine.points()); !s.ok()) return Fail(s);
     if (engine.config().mesh_enabled)
       if (Status s = fw::WriteMeshPly(out + "/mesh.ply", engine.pipeline().mesh()); !s.ok()) return Fail(s);
+    if (Status s = fw::WriteSeamFiles(out, engine.pipeline().seams()); !s.ok()) return Fail(s);
     if (Status s = fw::WriteJsonFile(out + "/result.json", fw::ResultJson(report, engine, source)); !s.ok())
       return Fail(s);
     std::fprintf(stderr, "[seamhead-head] wrote %s/{result.json, cloud.ply}\n", out.c_str());

@@ -1,6 +1,8 @@
 #include "firmware/pipeline/measurement.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "config/limits.h"
 
@@ -51,6 +53,19 @@ Status MeasurementPipeline::Configure(const Rectification& rect, const Eigen::Ma
   SH_TRY(diffusion_.Configure(w, h));
   if (config.mesh_enabled) SH_TRY(mesher_.Configure(w, h));
   if (config.workpiece_enabled) SH_TRY(workpiece_.Configure(w, h, config_.workpiece));
+  if (config.seams_enabled) {
+    SH_TRY(seam_extractor_.Configure(w, h, config_.seams));
+    SH_TRY(seams_.Configure());
+    if (config.fit_up.taught_points > 0) {
+      if (config.fit_up.taught_points < config.fit_up.offset.min_pairs || !config.fit_up.taught_mm)
+        return Status::Error(Code::kInvalidArgument, "taught seam %s: %d points, need at least %d",
+                             config.fit_up.taught_file.c_str(), config.fit_up.taught_points,
+                             config.fit_up.offset.min_pairs);
+      SH_TRY(ValidateSeamOffsetConfig(config.fit_up.offset));
+      SH_TRY(seam_offset_.Configure(std::max(config.fit_up.taught_points, limits::kMaxSeamPathPoints)));
+      seam_xyz_ = std::make_unique<Eigen::Vector3d[]>(limits::kMaxSeamPathPoints);
+    }
+  }
   SetRobotFromRect(robot_from_rect);
   return Status::Ok();
 }
@@ -63,6 +78,7 @@ void MeasurementPipeline::SetRobotFromRect(const Eigen::Matrix4d& robot_from_rec
   config_.mesh.has_viewpoint = true;
   config_.mesh.viewpoint_mm = eye.cast<float>();
   workpiece_.SetViewpoint(eye);
+  seam_extractor_.SetViewpoint(eye);
 }
 
 std::span<const Primitive> MeasurementPipeline::primitives() const {
@@ -82,7 +98,7 @@ double MeasurementPipeline::Stage(const char* name, hal::TimeNs since) {
 }
 
 Status MeasurementPipeline::Run(std::span<const Gray8> left, std::span<const Gray8> right, Gray8 gray,
-                                ScanReport* r) {
+                                Gray8 gray_right, ScanReport* r) {
   if (!clock_) return Status::Error(Code::kFailedPrecondition, "pipeline: not configured");
   points_.count = 0;
   hal::TimeNs t0 = clock_->Now();
@@ -123,7 +139,85 @@ Status MeasurementPipeline::Run(std::span<const Gray8> left, std::span<const Gra
     SH_TRY(workpiece_.FitPrimitives(grid(), &r->workpiece));
     r->ms.fit = Stage("fit", t0);
   }
+  seams_.clear();
+  r->fit_up = FitUpReport{};
+  if (config_.seams_enabled) {
+    const SeamGeometry geometry{rect_.Q, rect_.P1, robot_from_rect_};
+    const bool butt = !gray.empty() && !gray_right.empty();
+    t0 = clock_->Now();
+    if (butt) SH_TRY(seam_extractor_.Detect(gray, gray_right, executor_, &r->seams));
+    r->ms.seam_detect = Stage("seam_detect", t0);
+    t0 = clock_->Now();
+    if (butt) SH_TRY(seam_extractor_.Measure(geometry, grid(), &r->seams));
+    r->ms.seam_match = Stage("seam_match", t0);
+    t0 = clock_->Now();
+    SH_TRY(seam_extractor_.BuildPaths(geometry, grid(), labels(), primitives(), &seams_, &r->seams));
+    CheckFitUp(r);
+    r->ms.seam_path = Stage("seam_path", t0);
+  }
   return Status::Ok();
+}
+
+void MeasurementPipeline::CheckFitUp(ScanReport* r) {
+  const FitUpConfig& job = config_.fit_up;
+  FitUpReport& f = r->fit_up;
+  if (job.taught_points <= 0) return;
+  const std::span<const Eigen::Vector3d> taught{job.taught_mm.get(), static_cast<std::size_t>(job.taught_points)};
+  // The measured seam nearest to the taught one (mean distance of its points to the taught points'
+  // nearest, on a stride of the taught points).
+  double best = INFINITY;
+  for (int s = 0; s < static_cast<int>(seams_.seams().size()); ++s) {
+    const std::span<const SeamPathPoint> path = seams_.points(seams_.seams()[s]);
+    double sum = 0;
+    int n = 0;
+    for (std::size_t k = 0; k < path.size(); k += 4, ++n) {
+      double d2 = INFINITY;
+      for (const Eigen::Vector3d& t : taught) d2 = std::min(d2, (t - path[k].position_mm).squaredNorm());
+      sum += std::sqrt(d2);
+    }
+    if (n > 0 && sum / n < best) {
+      best = sum / n;
+      f.seam = s;
+    }
+  }
+  if (f.seam < 0) {
+    std::snprintf(f.reason, sizeof f.reason, "no seam found to compare with the taught seam");
+    return;
+  }
+  const Seam& seam = seams_.seams()[f.seam];
+  const std::span<const SeamPathPoint> path = seams_.points(seam);
+  for (std::size_t k = 0; k < path.size(); ++k) seam_xyz_[k] = path[k].position_mm;
+  Result<SeamOffset> off = seam_offset_.Estimate(taught, {seam_xyz_.get(), path.size()}, job.offset);
+  if (!off.ok()) {
+    std::snprintf(f.reason, sizeof f.reason, "offset from the taught seam: %s", off.status().message());
+    return;
+  }
+  f.checked = true;
+  f.offset = off.value();
+  bool gap_seen = false;
+  double gmin = INFINITY, gmax = -INFINITY, mmax = 0;
+  for (const SeamPathPoint& p : path) {
+    if (std::isfinite(p.gap_mm)) {
+      gmin = std::min(gmin, p.gap_mm);
+      gmax = std::max(gmax, p.gap_mm);
+      gap_seen = true;
+    }
+    if (std::isfinite(p.mismatch_mm) && seam.type == SeamType::kButt) mmax = std::max(mmax, std::abs(p.mismatch_mm));
+  }
+  f.gap_min_mm = gap_seen ? gmin : 0;
+  f.gap_max_mm = gap_seen ? gmax : 0;
+  f.mismatch_max_mm = mmax;
+  if (gap_seen && gmax > job.max_gap_mm)
+    std::snprintf(f.reason, sizeof f.reason, "gap %.2f mm wider than %.2f mm", gmax, job.max_gap_mm);
+  else if (gap_seen && gmin < job.min_gap_mm)
+    std::snprintf(f.reason, sizeof f.reason, "gap %.2f mm narrower than %.2f mm", gmin, job.min_gap_mm);
+  else if (mmax > job.max_mismatch_mm)
+    std::snprintf(f.reason, sizeof f.reason, "mismatch %.2f mm above %.2f mm", mmax, job.max_mismatch_mm);
+  else if (f.offset.max_deviation_mm > job.max_deviation_mm)
+    std::snprintf(f.reason, sizeof f.reason, "seam shape %.2f mm off the corrected taught path, more than %.2f mm",
+                  f.offset.max_deviation_mm, job.max_deviation_mm);
+  else
+    f.go = true;
 }
 
 }  // namespace seamhead::fw

@@ -2,9 +2,10 @@
 // frames of one scan — normalized SSSD matching, speckle filter,
 // edge-preserving smoothing, disparity -> points in the robot frame (a list
 // and an organized grid), the triangle mesh, and the workpiece model
-// (segmentation into surfaces, plane / cylinder / quadric fits). Stages are
-// timed in the report. Configure() allocates every buffer; Run() allocates
-// nothing.
+// (segmentation into surfaces, plane / cylinder / quadric fits), the weld
+// seams (algo/seam_extract.h) and, for a job with a taught seam, its offset
+// and the fit-up go/no-go. Stages are timed in the report. Configure()
+// allocates every buffer; Run() allocates nothing.
 #pragma once
 
 #include <Eigen/Core>
@@ -17,6 +18,9 @@
 #include "algo/diffusion.h"
 #include "algo/mesh.h"
 #include "algo/point_grid.h"
+#include "algo/seam_extract.h"
+#include "algo/seam_offset.h"
+#include "algo/seam_path.h"
 #include "algo/speckle.h"
 #include "algo/sssd.h"
 #include "algo/triangulate.h"
@@ -36,9 +40,11 @@ class MeasurementPipeline {
   Status Configure(const Rectification& rect, const Eigen::Matrix4d& robot_from_rect, int width, int height,
                    int pattern_frames, const ScanConfig& config, Executor* executor, hal::Clock* clock);
   // left[t], right[t]: rectified pattern frames; gray: the rectified left
-  // image whose intensity colours the points. Fills the report's match,
-  // filter and triangulate figures. No allocation.
-  Status Run(std::span<const Gray8> left, std::span<const Gray8> right, Gray8 gray, ScanReport* report);
+  // image whose intensity colours the points; gray_right: the right one
+  // (uniformly lit frames: the seam features are found in both; empty: no
+  // butt seams). Fills the report's figures. No allocation.
+  Status Run(std::span<const Gray8> left, std::span<const Gray8> right, Gray8 gray, Gray8 gray_right,
+             ScanReport* report);
 
   // Where the points go (rectified left camera -> robot), e.g. after a new
   // flange pose. Does not allocate.
@@ -56,11 +62,15 @@ class MeasurementPipeline {
   std::span<const Primitive> primitives() const;
   // Segment labels per rectified left pixel (0: none); empty when the model is off.
   ImageView<const std::int32_t> labels() const;
+  // The seams of the last scan (empty when seams are off).
+  const SeamSet& seams() const { return seams_; }
+  const SeamExtractor& seam_extractor() const { return seam_extractor_; }
   const SssdConfig& matcher_config() const { return matcher_.config(); }
   const Eigen::Matrix4d& robot_from_rect() const { return robot_from_rect_; }
 
  private:
   double Stage(const char* name, hal::TimeNs since);
+  void CheckFitUp(ScanReport* report);
 
   ScanConfig config_;
   int width_ = 0, height_ = 0;
@@ -73,6 +83,10 @@ class MeasurementPipeline {
   DisparityDiffusion diffusion_;
   GridMesher mesher_;
   WorkpieceModel workpiece_;
+  SeamExtractor seam_extractor_;
+  SeamSet seams_;
+  SeamOffsetEstimator seam_offset_;
+  std::unique_ptr<Eigen::Vector3d[]> seam_xyz_;  // one seam's path positions, for the offset
   std::unique_ptr<float[]> grid_;
   Image<float> disparity_;
   std::unique_ptr<float[]> xyz_;

@@ -1,6 +1,8 @@
 #include "firmware/result/result_json.h"
 
+#include <Eigen/Geometry>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -16,7 +18,8 @@ Json ResultJson(const ScanReport& r, const ScanEngine& engine, const std::string
   j["timings_ms"] = {{"capture", r.ms.capture}, {"rectify", r.ms.rectify},         {"match", r.ms.match},
                      {"filter", r.ms.filter},   {"smooth", r.ms.smooth},           {"triangulate", r.ms.triangulate},
                      {"mesh", r.ms.mesh},       {"segment", r.ms.segment},         {"fit", r.ms.fit},
-                     {"total", r.ms.total}};
+                     {"seam_detect", r.ms.seam_detect}, {"seam_match", r.ms.seam_match},
+                     {"seam_path", r.ms.seam_path},     {"total", r.ms.total}};
   j["valid_points"] = r.valid_points;
   j["frames"] = r.frames;
   j["pattern_frames"] = engine.plan().patterns();
@@ -41,7 +44,19 @@ Json ResultJson(const ScanReport& r, const ScanEngine& engine, const std::string
                        {"quadrics", w.quadrics},
                        {"unfitted", w.unfitted}};
   j["primitives"] = PrimitivesJson(engine.primitives());
-  j["units"] = {{"points", "mm, robot base frame"}, {"timings", "ms"}};
+  const SeamExtractStats& s = r.seams;
+  j["seam_stats"] = {{"left_pieces", s.left.pieces},
+                     {"right_pieces", s.right.pieces},
+                     {"matched_pieces", s.match.matched_pieces},
+                     {"matched_rows", s.match.rows},
+                     {"off_surface_rejected", s.surface.rejected},
+                     {"no_surface", s.surface.no_surface},
+                     {"dropped_short", s.dropped_short},
+                     {"dropped_duplicate", s.dropped_duplicate},
+                     {"overflow", s.overflow}};
+  j["seams"] = SeamsJson(engine.pipeline().seams());
+  if (engine.config().fit_up.taught_points > 0) j["fit_up"] = FitUpJson(r.fit_up, engine.config().fit_up);
+  j["units"] = {{"points", "mm, robot base frame"}, {"timings", "ms"}, {"angles", "degrees"}};
   return j;
 }
 
@@ -49,7 +64,69 @@ namespace {
 Json Vec(const Eigen::Vector3d& v) {
   return Json::array({v.x(), v.y(), v.z()});
 }
+// NaN (not measured) as null.
+Json Num(double v) {
+  return std::isfinite(v) ? Json(v) : Json(nullptr);
+}
 }  // namespace
+
+Json SeamsJson(const SeamSet& seams) {
+  Json all = Json::array();
+  for (const Seam& s : seams.seams()) {
+    Json j;
+    j["type"] = SeamTypeName(s.type);
+    j["length_mm"] = s.length_mm;
+    j["quality"] = s.quality;
+    j["surface_a"] = s.surface_a;
+    j["surface_b"] = s.surface_b;
+    j["source_points"] = s.source_points;
+    j["fit_rms_mm"] = s.fit_rms_mm;
+    j["degree"] = BSplineCurve::kDegree;
+    j["knots"] = Json(std::vector<double>(s.curve.knots, s.curve.knots + s.curve.knot_count()));
+    Json cp = Json::array();
+    for (int i = 0; i < s.curve.count; ++i) cp.push_back(Vec(s.curve.control[i]));
+    j["control_points_mm"] = cp;
+    Json pts = Json::array();
+    for (const SeamPathPoint& p : seams.points(s)) {
+      pts.push_back({{"s_mm", p.s_mm},
+                     {"position_mm", Vec(p.position_mm)},
+                     {"tangent", Vec(p.tangent)},
+                     {"normal_a", Vec(p.normal_a)},
+                     {"normal_b", Vec(p.normal_b)},
+                     {"gap_mm", Num(p.gap_mm)},
+                     {"mismatch_mm", Num(p.mismatch_mm)},
+                     {"quality", p.quality}});
+    }
+    j["points"] = pts;
+    all.push_back(j);
+  }
+  return all;
+}
+
+Json FitUpJson(const FitUpReport& f, const FitUpConfig& job) {
+  Json j;
+  j["taught_seam"] = job.taught_file;
+  j["checked"] = f.checked;
+  j["go"] = f.go;
+  j["reason"] = f.reason;
+  if (!f.checked) return j;
+  const Eigen::Quaterniond q(f.offset.transform.linear());
+  j["seam"] = f.seam;
+  j["translation_mm"] = Vec(f.offset.translation_mm);
+  j["rotation_deg"] = f.offset.rotation_deg;
+  j["rotation_axis"] = Vec(f.offset.rotation_axis);
+  j["rotation_quaternion_wxyz"] = {q.w(), q.x(), q.y(), q.z()};
+  j["max_deviation_mm"] = f.offset.max_deviation_mm;
+  j["max_offset_mm"] = f.offset.max_offset_mm;
+  j["rms_mm"] = f.offset.rms_mm;
+  j["straight"] = f.offset.straight;
+  j["gap_mm"] = {f.gap_min_mm, f.gap_max_mm};
+  j["max_mismatch_mm"] = f.mismatch_max_mm;
+  j["tolerances"] = {{"gap_mm", {job.min_gap_mm, job.max_gap_mm}},
+                     {"max_mismatch_mm", job.max_mismatch_mm},
+                     {"max_deviation_mm", job.max_deviation_mm}};
+  return j;
+}
 
 Json PrimitivesJson(std::span<const Primitive> primitives) {
   Json all = Json::array();

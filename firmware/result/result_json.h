@@ -10,6 +10,7 @@
 
 #include "algo/core/status.h"
 #include "algo/primitives.h"
+#include "algo/seam_path.h"
 #include "firmware/engine/scan_engine.h"
 
 namespace seamhead::fw {
@@ -23,6 +24,12 @@ Json ResultJson(const ScanReport& report, const ScanEngine& engine, const std::s
 
 // One object per primitive (schema: docs/result.md).
 Json PrimitivesJson(std::span<const Primitive> primitives);
+
+// One object per seam: type, length, B-spline curve and path points (docs/result.md).
+Json SeamsJson(const SeamSet& seams);
+
+// The fit-up check against the job's taught seam (docs/result.md).
+Json FitUpJson(const FitUpReport& report, const FitUpConfig& job);
 
 // Creates `dir` and its parents (an existing directory is fine).
 Status MakeDirectory(const std::string& dir);

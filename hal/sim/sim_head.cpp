@@ -271,27 +271,72 @@ void SimHead::TraceCamera(int cam) {
   const Eigen::Isometry3d& T = robot_from_cam_[cam];
   const Eigen::Vector3d origin = T.translation();
   const Radiometry& rad = rig_.radiometry;
+  // Radiance coefficients of a surface point hit along dir with the given
+  // albedo; false when the projector does not light it.
+  const auto shade = [&](const Eigen::Vector3d& dir, const Hit& hit, double albedo, double* k_proj,
+                         Eigen::Vector2d* uv) {
+    const Material& mat = scene_.object(hit.object).material;
+    const Eigen::Vector3d p = origin + hit.t * dir;
+    double cos_i = 0, dist = 0;
+    if (!Lit(p, hit.normal, &cos_i, &dist, uv)) return false;
+    const double falloff = (rad.reference_mm * rad.reference_mm) / (dist * dist);
+    const Eigen::Vector3d l = (proj_centre_ - p).normalized();
+    const Eigen::Vector3d v = -dir;
+    const Eigen::Vector3d hv = (l + v).normalized();
+    const double spec = std::pow(std::max(0.0, hit.normal.dot(hv)), mat.shininess);
+    *k_proj = falloff * (albedo * cos_i + mat.specular * spec);
+    return true;
+  };
   for (int y = 0; y < m.height; ++y) {
     for (int x = 0; x < m.width; ++x) {
-      PixelGeom& g = geom_[cam].px[static_cast<std::size_t>(y) * m.width + x];
+      const std::size_t i = static_cast<std::size_t>(y) * m.width + x;
+      PixelGeom& g = geom_[cam].px[i];
       g = {-1.f, -1.f, 0.f, 0.f};
       geom_[cam].depth.view().at(x, y) = 0.f;
-      const Eigen::Vector3d ray = geom_[cam].rays[static_cast<std::size_t>(y) * m.width + x].cast<double>();
+      const Eigen::Vector3d ray = geom_[cam].rays[i].cast<double>();
       const Eigen::Vector3d dir = (T.linear() * ray).normalized();
       Hit hit;
-      if (!scene_.Intersect(origin, dir, 1e-6, 1e6, &hit)) continue;
-      const Eigen::Vector3d p = origin + hit.t * dir;
-      geom_[cam].depth.view().at(x, y) = static_cast<float>(hit.t / ray.norm());
+      const bool found = scene_.Intersect(origin, dir, 1e-6, 1e6, &hit);
+      if (found) geom_[cam].depth.view().at(x, y) = static_cast<float>(hit.t / ray.norm());
+      const Eigen::Vector3d rx =
+          (x + 1 < m.width ? geom_[cam].rays[i + 1] : geom_[cam].rays[i]).cast<double>() - ray;
+      const Eigen::Vector3d ry =
+          (y + 1 < m.height ? geom_[cam].rays[i + m.width] : geom_[cam].rays[i]).cast<double>() - ray;
+      // Near the edge of a gap (a seam a few px wide) the pixel integrates
+      // 4x4 sub-pixel rays: some see the plate, some what lies behind. The
+      // projector coordinate is the lit rays' mean weighted by their share.
+      if (scene_.has_gaps() &&
+          scene_.NearGap(origin, dir, found ? hit.t : 1e6, 2.0 * std::max(rx.norm(), ry.norm()))) {
+        double amb = 0, proj = 0;
+        Eigen::Vector2d uv_sum = Eigen::Vector2d::Zero();
+        for (int sy = 0; sy < 4; ++sy)
+          for (int sx = 0; sx < 4; ++sx) {
+            const Eigen::Vector3d sub = ray + ((sx + 0.5) / 4 - 0.5) * rx + ((sy + 0.5) / 4 - 0.5) * ry;
+            const Eigen::Vector3d sd = (T.linear() * sub).normalized();
+            Hit sh;
+            if (!scene_.Intersect(origin, sd, 1e-6, 1e6, &sh)) continue;
+            const double albedo = scene_.object(sh.object).material.AlbedoAt(sh.local);
+            amb += albedo * rad.ambient;
+            double k = 0;
+            Eigen::Vector2d uv;
+            if (!shade(sd, sh, albedo, &k, &uv)) continue;
+            proj += k;
+            uv_sum += k * uv;
+          }
+        g.k_amb = static_cast<float>(amb / 16);
+        if (proj > 0) {
+          g.u = static_cast<float>(uv_sum.x() / proj);
+          g.v = static_cast<float>(uv_sum.y() / proj);
+          g.k_proj = static_cast<float>(proj / 16);
+        }
+        continue;
+      }
+      if (!found) continue;
       const Material& mat = scene_.object(hit.object).material;
       double albedo = mat.albedo;
       if (mat.checker_mm > 0) {
         // Printed texture: average the albedo over 4x4 sub-pixel rays, as the
         // pixel integrates light over its area.
-        const std::size_t i = static_cast<std::size_t>(y) * m.width + x;
-        const Eigen::Vector3d rx =
-            (x + 1 < m.width ? geom_[cam].rays[i + 1] : geom_[cam].rays[i]).cast<double>() - ray;
-        const Eigen::Vector3d ry =
-            (y + 1 < m.height ? geom_[cam].rays[i + m.width] : geom_[cam].rays[i]).cast<double>() - ray;
         const Eigen::Isometry3d inv = scene_.object(hit.object).pose.inverse();
         double sum = 0;
         for (int sy = 0; sy < 4; ++sy)
@@ -304,17 +349,12 @@ void SimHead::TraceCamera(int cam) {
         albedo = sum / 16;
       }
       g.k_amb = static_cast<float>(albedo * rad.ambient);
-      double cos_i = 0, dist = 0;
+      double k = 0;
       Eigen::Vector2d uv;
-      if (!Lit(p, hit.normal, &cos_i, &dist, &uv)) continue;
-      const double falloff = (rad.reference_mm * rad.reference_mm) / (dist * dist);
-      const Eigen::Vector3d l = (proj_centre_ - p).normalized();
-      const Eigen::Vector3d v = -dir;
-      const Eigen::Vector3d hv = (l + v).normalized();
-      const double spec = std::pow(std::max(0.0, hit.normal.dot(hv)), mat.shininess);
+      if (!shade(dir, hit, albedo, &k, &uv)) continue;
       g.u = static_cast<float>(uv.x());
       g.v = static_cast<float>(uv.y());
-      g.k_proj = static_cast<float>(falloff * (albedo * cos_i + mat.specular * spec));
+      g.k_proj = static_cast<float>(k);
     }
   }
 }
@@ -414,6 +454,7 @@ SimHead::Truth SimHead::TraceLeftRay(const Eigen::Vector3d& dir_left) const {
   const Eigen::Vector3d p = origin + hit.t * dir;
   t.hit = true;
   t.point_left = T.inverse() * p;
+  t.normal = hit.normal;
   t.object = hit.object;
   t.face = FaceOf(scene_.object(hit.object), hit.local);
   double ci, d;

@@ -100,6 +100,7 @@ class SimHead {
     Eigen::Vector3d point_left = Eigen::Vector3d::Zero();  // mm, left camera frame
     bool lit = false;                                      // projector light reaches the point
     bool seen_by_right = false;                            // inside the right image and not occluded
+    Eigen::Vector3d normal = Eigen::Vector3d::Zero();      // unit surface normal, robot frame, toward the left camera
     int object = -1;                                       // scene object hit
     int face = 0;  // box: 0..5 = -x +x -y +y -z +z face; cylinder: 0 side, 1 cap -z, 2 cap +z; plane: 0
   };

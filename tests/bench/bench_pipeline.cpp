@@ -144,5 +144,53 @@ int main(int argc, char** argv) {
       "%.1f, smooth %.1f, triangulate %.1f, mesh %.1f, segment %.1f, fit %.1f\n",
       report.ms.capture, report.ms.rectify, e.plan().count, report.ms.match, report.ms.filter, report.ms.smooth,
       report.ms.triangulate, report.ms.mesh, report.ms.segment, report.ms.fit);
+
+  // --- Seam stages on the S-seam scene: our bottom-hat and Canny against OpenCV's on the same uniformly lit
+  // image (the same structuring element and thresholds), then the whole seam detector and the scan's stages.
+  auto seam_scene = fw::LoadScene(src + "/scenes/s_seam.yaml");
+  fw::SimTarget seam_sys;
+  fw::ScanConfig seam_cfg = *config;
+  if (!seam_scene.ok() || !seam_sys.Configure(*rig, *seam_scene, seam_cfg).ok()) {
+    std::fprintf(stderr, "bench: cannot configure the s_seam scene\n");
+    return 1;
+  }
+  fw::ScanReport seam_report;
+  if (Status s = seam_sys.engine().Scan(&seam_report); !s.ok()) {
+    std::fprintf(stderr, "bench: %s\n", s.message());
+    return 1;
+  }
+  fw::ScanEngine& se = seam_sys.engine();
+  const Gray8 uniform = se.rectified(se.plan().Find(hal::Illumination::kUniform), 0);
+  const SeamFeatureConfig& fc = seam_cfg.seams.features;
+  Morphology morph;
+  CannyDetector canny;
+  (void)morph.Configure(w, h);
+  (void)canny.Configure(w, h);
+  Image<std::uint8_t> bh, edges;
+  bh.Allocate(w, h);
+  edges.Allocate(w, h);
+  const double t_bh = MedianMs(reps * 2, [&] { (void)morph.BottomHat(uniform, fc.bottom_hat, bh.view()); });
+  const double t_canny = MedianMs(reps * 2, [&] { (void)canny.Detect(bh.view(), fc.canny, edges.view()); });
+  const cv::Mat U = AsMat(uniform);
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(fc.bottom_hat.width, fc.bottom_hat.height));
+  cv::Mat cv_bh, cv_edges;
+  cv::setNumThreads(1);
+  const double t_cv_bh1 = MedianMs(reps * 2, [&] { cv::morphologyEx(U, cv_bh, cv::MORPH_BLACKHAT, kernel); });
+  const double t_cv_canny1 = MedianMs(reps * 2, [&] { cv::Canny(cv_bh, cv_edges, fc.canny.low, fc.canny.high); });
+  cv::setNumThreads(threads);
+  SeamDetector2D detector;
+  SeamPieces2D pieces;
+  (void)detector.Configure(w, h, fc);
+  (void)pieces.Configure();
+  const double t_detect = MedianMs(reps * 2, [&] { (void)detector.Detect(uniform, &pieces); });
+  std::printf("\n%-44s %10s %10s\n", "seam stage (s_seam uniform image)", "ms", "ratio");
+  std::printf("%-44s %10.2f %10s\n", "bottom-hat 15x15: seamhead (1 thread)", t_bh, "1.00");
+  std::printf("%-44s %10.2f %10.2f\n", "bottom-hat 15x15: cv::morphologyEx (1 thread)", t_cv_bh1, t_cv_bh1 / t_bh);
+  std::printf("%-44s %10.2f %10s\n", "Canny: seamhead (1 thread)", t_canny, "1.00");
+  std::printf("%-44s %10.2f %10.2f\n", "Canny: cv::Canny (1 thread)", t_cv_canny1, t_cv_canny1 / t_canny);
+  std::printf("%-44s %10.2f %10s\n", "seam detector, one image (1 thread)", t_detect, "-");
+  std::printf("scan seam stages (ms): seam_detect %.1f (both images), seam_match %.1f, seam_path %.1f; %zu seams\n",
+              seam_report.ms.seam_detect, seam_report.ms.seam_match, seam_report.ms.seam_path,
+              se.pipeline().seams().seams().size());
   return 0;
 }

@@ -6,6 +6,7 @@
 
 #include "algo/geometry.h"
 #include "firmware/config/config_files.h"
+#include "firmware/config/seam_file.h"
 #include "firmware/result/ply.h"
 #include "firmware/result/result_json.h"
 #include "firmware/targets/sim/sim_files.h"
@@ -33,15 +34,37 @@ Status WriteOutputs(const Options& o, const fw::ScanReport& r, const fw::ScanEng
   if (engine.config().mesh_enabled) SH_TRY(fw::WriteMeshPly(o.out + "/mesh.ply", engine.pipeline().mesh()));
   if (!engine.pipeline().labels().empty())
     SH_TRY(tools::WriteLabelImage(o.out + "/segments.png", engine.pipeline().labels()));
+  SH_TRY(fw::WriteSeamFiles(o.out, engine.pipeline().seams()));
+  const int uniform = engine.plan().Find(hal::Illumination::kUniform);
+  if (uniform >= 0)
+    SH_TRY(tools::WriteSeamOverlay(o.out + "/seams.png", engine.rectified(uniform, 0), engine.pipeline().seams(),
+                                   engine.rectification().P1, engine.robot_from_rect()));
   fw::Json j = fw::ResultJson(r, engine, source);
   j["disparity_png"] = {{"scale", 16}, {"offset_px", offset}};
   return fw::WriteJsonFile(o.out + "/result.json", j);
 }
 
-void PrintSummary(const Options& o, const fw::ScanReport& r) {
+void PrintSummary(const Options& o, const fw::ScanReport& r, const fw::ScanEngine& engine) {
   std::fprintf(stderr, "[seamhead] scan %u: %d frames, %d valid points, total %.1f ms\n", r.scan_id, r.frames,
                r.valid_points, r.ms.total);
-  std::fprintf(stderr, "[seamhead] wrote %s/{cloud.ply, mesh.ply, disparity.png, segments.png, result.json}\n",
+  const SeamSet& seams = engine.pipeline().seams();
+  for (std::size_t i = 0; i < seams.seams().size(); ++i) {
+    const Seam& s = seams.seams()[i];
+    std::fprintf(stderr, "[seamhead] seam %zu: %s, %.1f mm, %d path points, quality %.2f\n", i,
+                 SeamTypeName(s.type), s.length_mm, s.count, s.quality);
+  }
+  if (r.fit_up.checked)
+    std::fprintf(stderr,
+                 "[seamhead] fit-up vs taught seam: %s%s%s, offset [%.3f %.3f %.3f] mm, %.3f deg, max deviation "
+                 "%.3f mm\n",
+                 r.fit_up.go ? "GO" : "NO-GO", r.fit_up.go ? "" : ": ", r.fit_up.reason,
+                 r.fit_up.offset.translation_mm.x(), r.fit_up.offset.translation_mm.y(),
+                 r.fit_up.offset.translation_mm.z(), r.fit_up.offset.rotation_deg, r.fit_up.offset.max_deviation_mm);
+  else if (engine.config().fit_up.taught_points > 0)
+    std::fprintf(stderr, "[seamhead] fit-up: NO-GO: %s\n", r.fit_up.reason);
+  std::fprintf(stderr,
+               "[seamhead] wrote %s/{cloud.ply, mesh.ply, disparity.png, segments.png, seams.png, seam_*.csv, "
+               "result.json}\n",
                o.out.c_str());
 }
 
@@ -95,6 +118,11 @@ int RunScan(const Options& o) {
   const tools::PrimitiveReport prim = tools::EvaluatePrimitives(*target);
   rep["primitives"] = prim.surfaces;
   rep["vertices"] = prim.vertices;
+  const tools::SeamReport seams = tools::EvaluateSeams(*target, engine.pipeline().seams());
+  rep["seams"] = seams.seams;
+  rep["measured_seams"] = seams.measured_seams;
+  rep["false_seams"] = seams.false_seams;
+  rep["unassigned_seam_points"] = seams.unassigned_points;
   if (Status s = fw::WriteJsonFile(o.out + "/report.json", rep); !s.ok()) return Fail(s);
   if (Status s = tools::WriteErrorMap(o.out + "/depth_error.png", error_map.view(), 1.0); !s.ok()) return Fail(s);
   if (std::getenv("SEAMHEAD_DUMP_ERROR"))
@@ -106,7 +134,21 @@ int RunScan(const Options& o) {
     std::fprintf(stderr, "[seamhead] capture saved to %s (replay with: seamhead replay %s --out <dir>)\n",
                  o.save_capture.c_str(), o.save_capture.c_str());
   }
-  PrintSummary(o, report);
+  PrintSummary(o, report, engine);
+  for (const fw::Json& t : seams.seams) {
+    if (t["points"].get<int>() == 0) {
+      std::fprintf(stderr, "[seamhead] true %s seam %d: not found\n", t["type"].get<std::string>().c_str(),
+                   t["index"].get<int>());
+      continue;
+    }
+    std::fprintf(stderr,
+                 "[seamhead] true %s seam %d vs measured: mean %.3f mm, max %.3f mm, coverage %.3f, tangent "
+                 "%.2f deg mean\n",
+                 t["type"].get<std::string>().c_str(), t["index"].get<int>(), t["mean_dist_mm"].get<double>(),
+                 t["max_dist_mm"].get<double>(), t["coverage"].is_number() ? t["coverage"].get<double>() : 0.0,
+                 t["tangent_error_deg"]["mean"].get<double>());
+  }
+  if (seams.false_seams > 0) std::fprintf(stderr, "[seamhead] %d measured seams match no true seam\n", seams.false_seams);
   std::fprintf(stderr,
                "[seamhead] depth vs truth: rms %.3f mm, mean |e| %.3f mm, p95 %.3f mm, valid %.2f %% of %d lit "
                "pixels, >1 mm %.3f %%\n",
@@ -124,7 +166,7 @@ int RunReplay(const Options& o) {
   fw::ScanReport report;
   if (Status s = target->engine().Scan(&report); !s.ok()) return Fail(s);
   if (Status s = WriteOutputs(o, report, target->engine(), "replay:" + o.capture); !s.ok()) return Fail(s);
-  PrintSummary(o, report);
+  PrintSummary(o, report, target->engine());
   return 0;
 }
 

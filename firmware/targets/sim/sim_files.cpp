@@ -1,5 +1,6 @@
 #include "firmware/targets/sim/sim_files.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "algo/geometry.h"
@@ -46,6 +47,104 @@ Result<sim::Material> ReadMaterial(const YamlNode& obj) {
   if (m.checker_mm < 0 || m.checker_cols < 0 || m.checker_rows < 0)
     return n.Error("checker_mm", "and checker_cols/rows must not be negative");
   return m;
+}
+
+// The optional `gap:` of a plane or cylinder (sim::Gap).
+Result<sim::Gap> ReadGap(const YamlNode& obj, sim::Primitive::Type type, const sim::Primitive& prim) {
+  sim::Gap g;
+  if (!obj.Has("gap")) return g;
+  SH_ASSIGN_OR_RETURN(YamlNode n, obj.Child("gap"));
+  if (!n.IsMap()) return n.Error(nullptr, "must be a mapping of gap keys");
+  if (type == sim::Primitive::Type::kBox)
+    return obj.Error("gap", "is given for a box; only planes and cylinders have gaps");
+  g.enabled = true;
+  if (n.Has("width_mm")) {
+    if (n.Has("width_start_mm") || n.Has("width_end_mm"))
+      return n.Error("width_mm", "and width_start_mm/width_end_mm exclude each other");
+    SH_ASSIGN_OR_RETURN(g.width_start_mm, n.Number("width_mm"));
+    g.width_end_mm = g.width_start_mm;
+  } else {
+    SH_ASSIGN_OR_RETURN(g.width_start_mm, n.Number("width_start_mm"));
+    SH_ASSIGN_OR_RETURN(g.width_end_mm, n.Number("width_end_mm", g.width_start_mm));
+  }
+  if (g.width_start_mm <= 0 || g.width_start_mm > 20)
+    return n.Error(n.Has("width_mm") ? "width_mm" : "width_start_mm", "must be within (0, 20] mm");
+  if (g.width_end_mm <= 0 || g.width_end_mm > 20) return n.Error("width_end_mm", "must be within (0, 20] mm");
+  if (type == sim::Primitive::Type::kCylinder) {
+    if (n.Has("width_end_mm"))
+      return n.Error("width_end_mm", "is for planes; a cylinder's ring has one width");
+    for (const char* k : {"offset_mm", "amplitude_mm", "period_mm", "phase_deg"})
+      if (n.Has(k)) return n.Error(k, "is for planes; a cylinder's ring takes z_mm and width_mm");
+    SH_ASSIGN_OR_RETURN(g.z_mm, n.Number("z_mm", 0.0));
+    if (std::abs(g.z_mm) + 0.5 * g.width_start_mm >= 0.5 * prim.size.z())
+      return n.Error("z_mm", "puts the ring outside the cylinder's length");
+    return g;
+  }
+  if (n.Has("z_mm"))
+    return n.Error("z_mm", "is for cylinders; a plane's gap takes offset_mm, amplitude_mm, period_mm");
+  if (prim.size.x() <= 0 || prim.size.y() <= 0) return obj.Error("gap", "needs a bounded plane (size_mm)");
+  SH_ASSIGN_OR_RETURN(g.offset_mm, n.Number("offset_mm", 0.0));
+  SH_ASSIGN_OR_RETURN(g.amplitude_mm, n.Number("amplitude_mm", 0.0));
+  SH_ASSIGN_OR_RETURN(double phase_deg, n.Number("phase_deg", 0.0));
+  g.phase_rad = phase_deg * M_PI / 180.0;
+  if (g.amplitude_mm < 0) return n.Error("amplitude_mm", "must not be negative");
+  if (std::abs(g.offset_mm) + g.amplitude_mm >= 0.5 * prim.size.x())
+    return n.Error("amplitude_mm", "and offset_mm put the gap outside the plane");
+  if (g.amplitude_mm > 0) {
+    SH_ASSIGN_OR_RETURN(g.period_mm, n.Number("period_mm"));
+    if (g.period_mm <= 0) return n.Error("period_mm", "must be positive");
+    const double k = 2 * M_PI / g.period_mm;
+    if (g.amplitude_mm * k * k * (0.5 * std::max(g.width_start_mm, g.width_end_mm) + 2.0) > 0.5)
+      return n.Error("period_mm", "bends the gap curve tighter than its width allows");
+  }
+  return g;
+}
+
+// One entry of the top-level `seams:` list (sim::SeamTruth).
+Result<sim::SeamTruth> ReadSeam(const YamlNode& n, const sim::Scene& scene) {
+  sim::SeamTruth s;
+  SH_ASSIGN_OR_RETURN(std::string type, n.String("type"));
+  if (type == "butt") {
+    s.type = sim::SeamTruth::Type::kButt;
+  } else if (type == "fillet") {
+    s.type = sim::SeamTruth::Type::kFillet;
+  } else if (type == "lap") {
+    s.type = sim::SeamTruth::Type::kLap;
+  } else if (type == "saddle") {
+    s.type = sim::SeamTruth::Type::kSaddle;
+  } else {
+    return n.Error("type", ("is '" + type + "', must be butt, fillet, lap or saddle").c_str());
+  }
+  const int sources = n.Has("gap_of") + n.Has("line") + n.Has("intersection");
+  if (sources != 1) return n.Error(nullptr, "needs exactly one of gap_of, line, intersection");
+  const auto object = [&](const char* key, double v) -> Result<int> {
+    if (v != std::floor(v) || v < 0 || v >= scene.size())
+      return n.Error(key, "must name an object: an index into objects (from 0)");
+    return static_cast<int>(v);
+  };
+  if (n.Has("gap_of")) {
+    s.source = sim::SeamTruth::Source::kGapOf;
+    SH_ASSIGN_OR_RETURN(double v, n.Number("gap_of"));
+    SH_ASSIGN_OR_RETURN(s.object, object("gap_of", v));
+    if (!scene.object(s.object).gap.enabled) return n.Error("gap_of", "names an object without a gap");
+  } else if (n.Has("line")) {
+    s.source = sim::SeamTruth::Source::kLine;
+    SH_ASSIGN_OR_RETURN(YamlNode l, n.Child("line"));
+    SH_ASSIGN_OR_RETURN(std::vector<double> a, l.Numbers("from_mm", 3));
+    SH_ASSIGN_OR_RETURN(std::vector<double> b, l.Numbers("to_mm", 3));
+    s.from_mm = Eigen::Vector3d(a[0], a[1], a[2]);
+    s.to_mm = Eigen::Vector3d(b[0], b[1], b[2]);
+    if ((s.to_mm - s.from_mm).norm() < 1.0) return l.Error("to_mm", "must lie at least 1 mm from from_mm");
+  } else {
+    s.source = sim::SeamTruth::Source::kIntersection;
+    SH_ASSIGN_OR_RETURN(std::vector<double> ij, n.Numbers("intersection", 2));
+    SH_ASSIGN_OR_RETURN(s.object, object("intersection", ij[0]));
+    SH_ASSIGN_OR_RETURN(s.other, object("intersection", ij[1]));
+    if (s.object == s.other || scene.object(s.object).type != sim::Primitive::Type::kCylinder ||
+        scene.object(s.other).type != sim::Primitive::Type::kCylinder)
+      return n.Error("intersection", "must name two different cylinders");
+  }
+  return s;
 }
 
 }  // namespace
@@ -122,12 +221,20 @@ Result<sim::Scene> LoadScene(const std::string& path) {
   SH_ASSIGN_OR_RETURN(YamlNode objects, root.Child("objects"));
   if (!objects.IsSequence() || objects.size() == 0)
     return objects.Error(nullptr, "must be a non-empty list of objects");
+  // The whole workpiece moved (a scene placed elsewhere, e.g. the same part clamped with an offset):
+  // every object's pose and every true seam are mapped by it.
+  Eigen::Isometry3d moved = Eigen::Isometry3d::Identity();
+  if (root.Has("transform")) {
+    SH_ASSIGN_OR_RETURN(YamlNode t, root.Child("transform"));
+    SH_ASSIGN_OR_RETURN(moved, t.Pose());
+  }
   sim::Scene scene;
   for (int i = 0; i < objects.size(); ++i) {
     const YamlNode o = objects.At(i);
     sim::Primitive prim;
     SH_ASSIGN_OR_RETURN(std::string type, o.String("type"));
     SH_ASSIGN_OR_RETURN(prim.pose, o.Pose());
+    prim.pose = moved * prim.pose;
     SH_ASSIGN_OR_RETURN(prim.material, ReadMaterial(o));
     if (prim.material.checker_mm > 0 && type != "plane")
       return o.Error("material", "has a checker, which only planes can carry");
@@ -151,7 +258,21 @@ Result<sim::Scene> LoadScene(const std::string& path) {
     } else {
       return o.Error("type", ("is '" + type + "', must be plane, box or cylinder").c_str());
     }
+    SH_ASSIGN_OR_RETURN(prim.gap, ReadGap(o, prim.type, prim));
     SH_TRY(scene.Add(prim).WithContext("%s: ", path.c_str()));
+  }
+  if (root.Has("seams")) {  // the true weld seams, for the ground-truth report
+    SH_ASSIGN_OR_RETURN(YamlNode seams, root.Child("seams"));
+    if (!seams.IsSequence()) return seams.Error(nullptr, "must be a list of seams");
+    if (seams.size() > sim::Scene::kMaxSeams)
+      return seams.Error(nullptr,
+                         ("has more than " + std::to_string(sim::Scene::kMaxSeams) + " seams").c_str());
+    for (int i = 0; i < seams.size(); ++i) {
+      SH_ASSIGN_OR_RETURN(sim::SeamTruth s, ReadSeam(seams.At(i), scene));
+      s.from_mm = moved * s.from_mm;
+      s.to_mm = moved * s.to_mm;
+      SH_TRY(scene.AddSeam(s).WithContext("%s: ", path.c_str()));
+    }
   }
   return scene;
 }

@@ -1,5 +1,6 @@
 // Files of the simulated head: the rig (optics, poses, radiometry) and the
-// scene (planes, boxes, cylinders). Formats: docs/config.md.
+// scene (planes, boxes, cylinders, gaps, the true weld seams). Formats:
+// docs/config.md.
 #pragma once
 
 #include <string>
