@@ -10,31 +10,11 @@
 #include "tools/calibration_files.h"
 #include "hal/sim/sim_head.h"
 
+#include "sim_fixtures.h"
+
 namespace seamhead {
 namespace {
 
-const std::string kSrc = SEAMHEAD_SOURCE_DIR;
-
-// The default rig at a quarter of the resolution (same optics, same noise).
-sim::RigConfig SmallRig() {
-  auto rig = fw::LoadRig(kSrc + "/config/rig.yaml");
-  EXPECT_TRUE(rig.ok());
-  for (CameraModel* c : {&rig->left, &rig->right}) {
-    c->width /= 4;
-    c->height /= 4;
-    c->fx /= 4;
-    c->fy /= 4;
-    c->cx = (c->cx + 0.5) / 4 - 0.5;
-    c->cy = (c->cy + 0.5) / 4 - 0.5;
-  }
-  return *rig;
-}
-
-sim::Scene LoadScene(const char* name) {
-  auto s = fw::LoadScene(kSrc + "/config/scenes/" + name + ".yaml");
-  EXPECT_TRUE(s.ok());
-  return *s;
-}
 
 // Copies a borrowed pair into test images and gives it back.
 Result<hal::FrameInfo> Take(hal::StereoCamera& cam, Image<std::uint8_t>* l, Image<std::uint8_t>* r) {
@@ -78,7 +58,7 @@ struct Bench {
 
 TEST(SimHead, FramesOnlyOnTriggerWithSequenceAndTimestamp) {
   Bench b;
-  b.Setup(SmallRig(), LoadScene("plate"));
+  b.Setup(test::QuarterRig(), test::ReferenceScene("plate"));
   hal::StereoCamera& cam = b.head.camera();
   // Trigger before Start: the sensor is not armed, nothing is exposed.
   ASSERT_TRUE(b.head.camera_trigger().Pulse(b.clock, 10).ok());
@@ -109,7 +89,7 @@ TEST(SimHead, FramesOnlyOnTriggerWithSequenceAndTimestamp) {
 
 TEST(SimHead, LendsItsBuffersAndLosesTheOldestWhenFull) {
   Bench b;
-  b.Setup(SmallRig(), LoadScene("plate"));
+  b.Setup(test::QuarterRig(), test::ReferenceScene("plate"));
   hal::StereoCamera& cam = b.head.camera();
   ASSERT_TRUE(cam.Start().ok());
   ASSERT_TRUE(b.head.projector().Select(hal::Illumination::kUniform).ok());
@@ -142,7 +122,7 @@ TEST(SimHead, LendsItsBuffersAndLosesTheOldestWhenFull) {
 
 TEST(SimHead, ShowsWhatTheProjectorSelected) {
   Bench b;
-  b.Setup(SmallRig(), LoadScene("plate"));
+  b.Setup(test::QuarterRig(), test::ReferenceScene("plate"));
   ASSERT_TRUE(b.head.camera().Start().ok());
   auto grab = [&](hal::Illumination what, int index) {
     EXPECT_TRUE(b.head.projector().Select(what, index).ok());
@@ -162,8 +142,8 @@ TEST(SimHead, ShowsWhatTheProjectorSelected) {
 
 TEST(SimHead, NoiseMatchesTheModel) {
   Bench b;
-  const sim::RigConfig rig = SmallRig();
-  b.Setup(rig, LoadScene("plate"));
+  const sim::RigConfig rig = test::QuarterRig();
+  b.Setup(rig, test::ReferenceScene("plate"));
   ASSERT_TRUE(b.head.camera().Start().ok());
   ASSERT_TRUE(b.head.projector().Select(hal::Illumination::kUniform).ok());
   Image<std::uint8_t> first;
@@ -194,7 +174,7 @@ TEST(SimHead, NoiseMatchesTheModel) {
 }
 
 TEST(SimHead, GroundTruthDepthAndShadows) {
-  const sim::RigConfig rig = SmallRig();
+  const sim::RigConfig rig = test::QuarterRig();
   sim::SimHead head;
   sim::Scene flat;
   sim::Primitive floor;
@@ -214,7 +194,7 @@ TEST(SimHead, GroundTruthDepthAndShadows) {
 
   // The box casts a projector shadow on the table and hides parts from the right camera.
   sim::SimHead boxed;
-  ASSERT_TRUE(boxed.Configure(rig, LoadScene("box")).ok());
+  ASSERT_TRUE(boxed.Configure(rig, test::ReferenceScene("box")).ok());
   int hits = 0, shadow = 0, hidden = 0;
   for (int y = 0; y < rig.left.height; y += 2)
     for (int x = 0; x < rig.left.width; x += 2) {

@@ -12,34 +12,13 @@
 
 #include "firmware/targets/sim/sim_files.h"
 #include "hal/sim/sim_head.h"
+#include "sim_fixtures.h"
 #include "test_util.h"
 
 namespace seamhead {
 namespace {
 
 using test::Contains;
-const std::string kSrc = SEAMHEAD_SOURCE_DIR;
-
-// The default rig at a quarter of the resolution (same optics, same noise).
-sim::RigConfig QuarterRig() {
-  auto rig = fw::LoadRig(kSrc + "/config/rig.yaml");
-  EXPECT_TRUE(rig.ok());
-  for (CameraModel* c : {&rig->left, &rig->right}) {
-    c->width /= 4;
-    c->height /= 4;
-    c->fx /= 4;
-    c->fy /= 4;
-    c->cx = (c->cx + 0.5) / 4 - 0.5;
-    c->cy = (c->cy + 0.5) / 4 - 0.5;
-  }
-  return *rig;
-}
-
-sim::Scene Scene(const char* name) {
-  auto s = fw::LoadScene(kSrc + "/config/scenes/" + name + ".yaml");
-  EXPECT_TRUE(s.ok()) << name << ": " << s.status().message();
-  return s.ok() ? *s : sim::Scene();
-}
 
 // The S-shaped gap of config/scenes/s_seam.yaml.
 sim::Primitive SPlate() {
@@ -80,7 +59,7 @@ TEST(SimGap, WidthIsPerpendicularToTheCurve) {
 }
 
 TEST(SimGap, RaysPassThroughTheGapToTheBacking) {
-  const sim::Scene s = Scene("s_seam");
+  const sim::Scene s = test::ReferenceScene("s_seam");
   ASSERT_EQ(s.size(), 2);
   const sim::Primitive& plate = s.object(0);
   const Eigen::Vector3d n = plate.pose.linear().col(2);
@@ -106,7 +85,7 @@ TEST(SimGap, RaysPassThroughTheGapToTheBacking) {
 }
 
 TEST(SimGap, CylinderRingOpensOntoTheFarWall) {
-  const sim::Scene s = Scene("pipe_butt");
+  const sim::Scene s = test::ReferenceScene("pipe_butt");
   ASSERT_EQ(s.size(), 2);
   sim::Hit hit;
   // From the left camera through the ring at robot x = 10, y = 20: the inside of the far wall.
@@ -140,17 +119,17 @@ TEST(SimGap, SceneFilesCarryTheirTrueSeams) {
         Expect{"pipe_butt", T::Type::kButt, T::Source::kGapOf},
         Expect{"fillet", T::Type::kFillet, T::Source::kLine}, Expect{"lap", T::Type::kLap, T::Source::kLine},
         Expect{"saddle", T::Type::kSaddle, T::Source::kIntersection}}) {
-    const sim::Scene s = Scene(e.scene);
+    const sim::Scene s = test::ReferenceScene(e.scene);
     ASSERT_EQ(s.seam_count(), 1) << e.scene;
     EXPECT_EQ(s.seam(0).type, e.type) << e.scene;
     EXPECT_EQ(s.seam(0).source, e.source) << e.scene;
   }
-  EXPECT_EQ(Scene("saddle").seam(0).object, 1);
-  EXPECT_EQ(Scene("saddle").seam(0).other, 2);
-  EXPECT_EQ(Scene("plate").seam_count(), 0);
-  EXPECT_FALSE(Scene("plate").has_gaps());
-  EXPECT_TRUE(Scene("pipe_butt").has_gaps());
-  const sim::Scene shadow = Scene("s_seam_shadow");
+  EXPECT_EQ(test::ReferenceScene("saddle").seam(0).object, 1);
+  EXPECT_EQ(test::ReferenceScene("saddle").seam(0).other, 2);
+  EXPECT_EQ(test::ReferenceScene("plate").seam_count(), 0);
+  EXPECT_FALSE(test::ReferenceScene("plate").has_gaps());
+  EXPECT_TRUE(test::ReferenceScene("pipe_butt").has_gaps());
+  const sim::Scene shadow = test::ReferenceScene("s_seam_shadow");
   EXPECT_NEAR(shadow.object(0).gap.width_end_mm, 2.0, 1e-12);
   EXPECT_EQ(shadow.object(2).type, sim::Primitive::Type::kBox);
 }
@@ -241,7 +220,7 @@ TEST(SimGap, RendersDarkWithItsTrueWidth) {
   // length) in a tilted plate over a black backing: summed over a row, the
   // missing light gives the gap's width in px to a fraction of a pixel,
   // because pixels at the gap's edges integrate over their area.
-  const sim::RigConfig rig = QuarterRig();
+  const sim::RigConfig rig = test::QuarterRig();
   sim::Scene scene;
   sim::Primitive plate;
   plate.type = sim::Primitive::Type::kPlane;

@@ -12,31 +12,11 @@
 #include "hal/sim/sim_head.h"
 #include "tools/sim_eval.h"
 
+#include "sim_fixtures.h"
+
 namespace seamhead {
 namespace {
 
-const std::string kSrc = SEAMHEAD_SOURCE_DIR;
-
-// The default rig at a quarter of the resolution: same field of view, fast to trace.
-sim::RigConfig QuarterRig() {
-  auto rig = fw::LoadRig(kSrc + "/config/rig.yaml");
-  EXPECT_TRUE(rig.ok());
-  for (CameraModel* c : {&rig->left, &rig->right}) {
-    c->width /= 4;
-    c->height /= 4;
-    c->fx /= 4;
-    c->fy /= 4;
-    c->cx = (c->cx + 0.5) / 4 - 0.5;
-    c->cy = (c->cy + 0.5) / 4 - 0.5;
-  }
-  return *rig;
-}
-
-sim::Scene Scene(const char* name) {
-  auto s = fw::LoadScene(kSrc + "/config/scenes/" + name + ".yaml");
-  EXPECT_TRUE(s.ok()) << name << ": " << s.status().message();
-  return s.ok() ? *s : sim::Scene();
-}
 
 // A measured seam through the given true samples [first, last) every `every`
 // samples, moved by `offset` (robot frame), with the true tangent and the
@@ -58,7 +38,7 @@ void AddSeam(const tools::TrueSeamCurve& c, int first, int last, int every, cons
 
 TEST(SimEvalSeams, TrueCurvesLieOnTheGeometry) {
   // s_seam: the gap centre on the plate, 0.25 mm apart, widening 1 -> 2 mm.
-  const sim::Scene s = Scene("s_seam");
+  const sim::Scene s = test::ReferenceScene("s_seam");
   const tools::TrueSeamCurve c = tools::SampleTrueSeam(s, 0);
   ASSERT_GT(c.samples.size(), 1000u);
   EXPECT_NEAR(c.step_mm, 0.25, 0.001);
@@ -84,7 +64,7 @@ TEST(SimEvalSeams, TrueCurvesLieOnTheGeometry) {
   EXPECT_FALSE(c.samples.back().link);
 
   // pipe_butt: the closed ring on the outer surface at x = 10.
-  const tools::TrueSeamCurve ring = tools::SampleTrueSeam(Scene("pipe_butt"), 0);
+  const tools::TrueSeamCurve ring = tools::SampleTrueSeam(test::ReferenceScene("pipe_butt"), 0);
   EXPECT_NEAR(ring.length_mm, 2 * M_PI * 55, 0.01);
   EXPECT_TRUE(ring.samples.back().link);
   for (const auto& p : ring.samples) {
@@ -94,7 +74,7 @@ TEST(SimEvalSeams, TrueCurvesLieOnTheGeometry) {
   }
 
   // saddle: every sample on both cylinders (header r 60 along x, branch r 35 along y).
-  const tools::TrueSeamCurve sad = tools::SampleTrueSeam(Scene("saddle"), 0);
+  const tools::TrueSeamCurve sad = tools::SampleTrueSeam(test::ReferenceScene("saddle"), 0);
   ASSERT_GT(sad.samples.size(), 500u);
   EXPECT_TRUE(sad.samples.back().link);  // closed
   EXPECT_TRUE(std::isnan(sad.samples[0].width_mm));
@@ -108,15 +88,15 @@ TEST(SimEvalSeams, TrueCurvesLieOnTheGeometry) {
   EXPECT_LT(sad.length_mm, 2 * M_PI * 35 * 1.3);
 
   // fillet: the corner line, 300 mm.
-  const tools::TrueSeamCurve line = tools::SampleTrueSeam(Scene("fillet"), 0);
+  const tools::TrueSeamCurve line = tools::SampleTrueSeam(test::ReferenceScene("fillet"), 0);
   EXPECT_NEAR(line.length_mm, 300, 1e-9);
   EXPECT_EQ(line.samples.size(), 1201u);
 }
 
 TEST(SimEvalSeams, OffsetCurveGivesItsDistanceAndFullCoverage) {
-  const sim::RigConfig rig = QuarterRig();
+  const sim::RigConfig rig = test::QuarterRig();
   sim::SimHead head;
-  ASSERT_TRUE(head.Configure(rig, Scene("s_seam")).ok());
+  ASSERT_TRUE(head.Configure(rig, test::ReferenceScene("s_seam")).ok());
   const tools::TrueSeamCurve c = tools::SampleTrueSeam(head.scene(), 0, 0.25, &head);
   int visible = 0;
   for (const auto& p : c.samples) visible += p.visible;
@@ -164,9 +144,9 @@ TEST(SimEvalSeams, OffsetCurveGivesItsDistanceAndFullCoverage) {
 }
 
 TEST(SimEvalSeams, ShadowedMiddleIsBridgedAndPiecesAddUp) {
-  const sim::RigConfig rig = QuarterRig();
+  const sim::RigConfig rig = test::QuarterRig();
   sim::SimHead head;
-  ASSERT_TRUE(head.Configure(rig, Scene("s_seam_shadow")).ok());
+  ASSERT_TRUE(head.Configure(rig, test::ReferenceScene("s_seam_shadow")).ok());
   const tools::TrueSeamCurve c = tools::SampleTrueSeam(head.scene(), 0, 0.25, &head);
   const int n = static_cast<int>(c.samples.size());
   // The bar's shadow: the longest run of invisible samples, in the middle,
@@ -217,9 +197,9 @@ TEST(SimEvalSeams, ShadowedMiddleIsBridgedAndPiecesAddUp) {
 }
 
 TEST(SimEvalSeams, SceneWithoutTrueSeamsGivesAnEmptyList) {
-  const sim::RigConfig rig = QuarterRig();
+  const sim::RigConfig rig = test::QuarterRig();
   sim::SimHead head;
-  ASSERT_TRUE(head.Configure(rig, Scene("plate")).ok());
+  ASSERT_TRUE(head.Configure(rig, test::ReferenceScene("plate")).ok());
   SeamSet set;
   ASSERT_TRUE(set.Configure().ok());
   Seam* s = set.Append(3);
@@ -237,7 +217,7 @@ TEST(SimEvalSeams, SceneWithoutTrueSeamsGivesAnEmptyList) {
 TEST(SimEvalSeams, VisibilityOfTheOtherScenes) {
   // Every scene's seam is in view and lit over most of its length (the
   // saddle and the ring: their upper part).
-  const sim::RigConfig rig = QuarterRig();
+  const sim::RigConfig rig = test::QuarterRig();
   struct Expect {
     const char* scene;
     double min_visible, max_visible;  // fractions of the true length
@@ -245,7 +225,7 @@ TEST(SimEvalSeams, VisibilityOfTheOtherScenes) {
   for (const Expect& e : {Expect{"fillet", 0.9, 1.0}, Expect{"lap", 0.9, 1.0}, Expect{"pipe_butt", 0.3, 0.6},
                           Expect{"saddle", 0.25, 0.6}}) {
     sim::SimHead head;
-    ASSERT_TRUE(head.Configure(rig, Scene(e.scene)).ok());
+    ASSERT_TRUE(head.Configure(rig, test::ReferenceScene(e.scene)).ok());
     const tools::TrueSeamCurve c = tools::SampleTrueSeam(head.scene(), 0, 0.25, &head);
     int visible = 0;
     for (const auto& p : c.samples) visible += p.visible;
