@@ -1,6 +1,7 @@
 # Tests mirror the source folders: algo/, hal/, firmware/, tools/.
 find_package(GTest REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(yaml-cpp REQUIRED)
 
 set(SEAMHEAD_TEST_DEFS
   SEAMHEAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -36,9 +37,10 @@ add_executable(unit_tests
   firmware/test_config.cpp
   firmware/test_thread_pool.cpp
   tools/test_registration.cpp
-  tools/test_sim_eval_seams.cpp)
+  tools/test_sim_eval_seams.cpp
+  comms/test_modbus_map.cpp)
 target_include_directories(unit_tests PRIVATE support)
-target_link_libraries(unit_tests PRIVATE seamhead_tools seamhead_hal_mock seamhead_hal_null GTest::gtest GTest::gtest_main)
+target_link_libraries(unit_tests PRIVATE seamhead_tools seamhead_hal_mock seamhead_hal_null seamhead_comms yaml-cpp GTest::gtest GTest::gtest_main)
 target_compile_definitions(unit_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
 gtest_discover_tests(unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
@@ -68,6 +70,10 @@ if(NOT SEAMHEAD_SANITIZE)
   target_link_libraries(seam_lap_alloc_tests PRIVATE seamhead_algo GTest::gtest GTest::gtest_main)
   target_compile_definitions(seam_lap_alloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC SEAMHEAD_ALLOC_COUNTER)
   gtest_discover_tests(seam_lap_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system)
+  add_executable(comms_alloc_tests comms/test_modbus_no_alloc.cpp support/alloc_counter.cpp)
+  target_include_directories(comms_alloc_tests PRIVATE support)
+  target_link_libraries(comms_alloc_tests PRIVATE seamhead_comms GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(comms_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system)
 endif()
 
 # A calibration recovered by the simulated chain, made once per suite and
