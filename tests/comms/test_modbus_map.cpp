@@ -523,9 +523,12 @@ TEST(ModbusPublish, ReaderNeverSeesATornImage) {
   std::vector<std::unique_ptr<ResultData>> results;
   for (int i = 0; i < 4; ++i) results.push_back(MakeResult(1000 + i, 30 + 7 * i));
   std::atomic<bool> done{false};
-  std::atomic<int> published{0};
+  std::atomic<int> published{0}, reads_done{0};
+  // The writer starts once the reader reads and keeps publishing until the reader has read 1000 times, so
+  // the two overlap however the threads are scheduled.
   std::thread writer([&] {
-    for (int i = 0; i < 1500; ++i) {
+    while (reads_done.load() == 0) std::this_thread::yield();
+    for (int i = 0; i < 1500 || reads_done.load() < 1000; ++i) {
       ResultData& d = *results[i % results.size()];
       d.scan_id = static_cast<std::uint32_t>(i + 1);
       for (int k = 0; k < d.path_point_count; ++k) d.points[k].y_mm = -static_cast<float>(i + 1);
@@ -537,7 +540,7 @@ TEST(ModbusPublish, ReaderNeverSeesATornImage) {
   int reads = 0, torn = 0, bad_crc = 0;
   std::uint32_t last = 0, distinct = 0;
   Regs r{};
-  while (!done.load() || reads < 1000) {
+  while (!done.load()) {
     // Header + depth + first primitive slot words in one read: one scan id throughout.
     ASSERT_TRUE(Read(s, addr::kResultHeader, 64, &r).ok());
     const std::uint32_t id = GetU32(&r[0], WordOrder::kABCD);
@@ -554,13 +557,13 @@ TEST(ModbusPublish, ReaderNeverSeesATornImage) {
     const std::uint32_t pid = GetU32(&r[0], WordOrder::kABCD);
     for (int k = 0; k < r[3]; ++k)
       if (GetF32(&r[kPageHeaderRegs + k * kPathPointRegs + 2], WordOrder::kABCD) != -static_cast<float>(pid)) ++torn;
-    ++reads;
+    reads_done.store(++reads);
   }
   writer.join();
   EXPECT_EQ(torn, 0);
   EXPECT_EQ(bad_crc, 0);
   EXPECT_GT(distinct, 2u) << reads << " reads";
-  EXPECT_EQ(published.load(), 1500);
+  EXPECT_GE(published.load(), 1500);
 }
 
 }  // namespace
