@@ -346,10 +346,9 @@ void SeamExtractor::RefineButtPoints(const PointGrid& grid, ImageView<const std:
   }
 }
 
-void SeamExtractor::ButtAttributes(const SeamGeometry& g, const PointGrid& grid,
+void SeamExtractor::ButtAttributes(const PointGrid& grid,
                                    ImageView<const std::int32_t> labels, std::span<const Primitive> primitives,
                                    std::span<const SeamPoint3D> src, Seam* seam, SeamSet* out) {
-  (void)g;
   std::span<SeamPathPoint> path = out->points(*seam);
   const int ns = static_cast<int>(src.size());
   const int side_px = config_.surface.offset_px + config_.surface.band_px / 2;
@@ -403,7 +402,9 @@ void SeamExtractor::GaplessAttributes(std::span<const Primitive> prims, int a, i
                       PrimitiveNormal(prims[b], mid.position_mm, viewpoint_);
   if (!(n.squaredNorm() > 1e-12)) n = viewpoint_ - mid.position_mm;
   const Eigen::Vector3d across = mid.tangent.cross(n.normalized());
-  if ((PrimitiveCentre(prims[b]) - mid.position_mm).dot(across) > (PrimitiveCentre(prims[a]) - mid.position_mm).dot(across))
+  const double side_a = (PrimitiveCentre(prims[a]) - mid.position_mm).dot(across);
+  const double side_b = (PrimitiveCentre(prims[b]) - mid.position_mm).dot(across);
+  if (side_b > side_a)
     std::swap(a, b);
   seam->surface_a = a;
   seam->surface_b = b;
@@ -548,7 +549,7 @@ Status SeamExtractor::BuildPaths(const SeamGeometry& g, const PointGrid& grid, I
       SH_TRY(AddPath({fit_points_.get(), run.size()}, SeamType::kButt, out, stats, &seam));
       if (!seam) continue;
       // The curve was fitted to the surface midpoints: attributes from the same points.
-      ButtAttributes(g, grid, labels, prims, run, seam, out);
+      ButtAttributes(grid, labels, prims, run, seam, out);
       // Along a gapless seam (the shadow line beside a step or corner)? Then it is no butt seam.
       bool duplicate = false;
       const std::span<const SeamPathPoint> path = out->points(*seam);

@@ -116,7 +116,7 @@ class SeamExtractor {
                  SeamExtractStats* stats, Seam** seam);
   void RefineButtPoints(const PointGrid& grid, ImageView<const std::int32_t> labels,
                         std::span<const Primitive> primitives, std::span<const SeamPoint3D> run);
-  void ButtAttributes(const SeamGeometry& geometry, const PointGrid& grid, ImageView<const std::int32_t> labels,
+  void ButtAttributes(const PointGrid& grid, ImageView<const std::int32_t> labels,
                       std::span<const Primitive> primitives, std::span<const SeamPoint3D> source, Seam* seam,
                       SeamSet* out);
   void GaplessAttributes(std::span<const Primitive> primitives, int a, int b, SeamType type, Seam* seam,

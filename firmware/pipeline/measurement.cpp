@@ -189,7 +189,7 @@ void MeasurementPipeline::CheckFitUp(ScanReport* r) {
   for (std::size_t k = 0; k < path.size(); ++k) seam_xyz_[k] = path[k].position_mm;
   Result<SeamOffset> off = seam_offset_.Estimate(taught, {seam_xyz_.get(), path.size()}, job.offset);
   if (!off.ok()) {
-    std::snprintf(f.reason, sizeof f.reason, "offset from the taught seam: %s", off.status().message());
+    std::snprintf(f.reason, sizeof f.reason, "offset from the taught seam: %.60s", off.status().message());
     return;
   }
   f.checked = true;

@@ -10,17 +10,10 @@
 
 #include "algo/seam_intersect.h"
 
+#include "primitive_fixtures.h"
+
 namespace seamhead {
 namespace {
-
-Primitive Plane(const Eigen::Vector3d& n, const Eigen::Vector3d& p, int region) {
-  Primitive s;
-  s.type = Primitive::Type::kPlane;
-  s.normal = n.normalized();
-  s.point_mm = p;
-  s.region = region;
-  return s;
-}
 
 Primitive Cylinder(const Eigen::Vector3d& axis, const Eigen::Vector3d& p, double r, int region) {
   Primitive s;
@@ -44,7 +37,8 @@ TEST(SeamIntersect, FilletLineOfTwoPlanesInABoxWhereSeen) {
   // A floor z = 2 and a wall leaning 10 degrees off vertical, meeting along a line parallel to y.
   const Eigen::Vector3d wall_n =
       Eigen::AngleAxisd(10 * M_PI / 180, Eigen::Vector3d::UnitY()) * Eigen::Vector3d::UnitX();
-  const Primitive floor = Plane({0, 0, 1}, {30, 20, 2}, 1), wall = Plane(wall_n, {5, -40, 2}, 2);
+  const Primitive floor = test::PlanePrimitive({0, 0, 1}, {30, 20, 2}, 1);
+  const Primitive wall = test::PlanePrimitive(wall_n, {5, -40, 2}, 2);
   IntersectionCurve curve;
   ASSERT_TRUE(curve.Configure(limits::kMaxSeamPathPoints).ok());
   const Box3 roi{{-50, -60, -10}, {50, 60, 10}};
@@ -141,7 +135,8 @@ TEST(SeamIntersect, SaddleOfTwoCylindersIsOnBothSurfacesAtTheSpacing) {
 TEST(SeamIntersect, DegenerateInputsFailClearly) {
   IntersectionCurve curve;
   const Box3 roi{{-10, -10, -10}, {10, 10, 10}};
-  const Primitive p1 = Plane({0, 0, 1}, {0, 0, 0}, 4), p2 = Plane({0, 0.02, 1}, {0, 0, 5}, 7);
+  const Primitive p1 = test::PlanePrimitive({0, 0, 1}, {0, 0, 0}, 4);
+  const Primitive p2 = test::PlanePrimitive({0, 0.02, 1}, {0, 0, 5}, 7);
   EXPECT_EQ(IntersectPlanesInBox(p1, p2, roi, {}, {}, &curve).code(),
             Code::kInvalidArgument);  // not configured
   ASSERT_TRUE(curve.Configure(100).ok());
@@ -156,10 +151,10 @@ TEST(SeamIntersect, DegenerateInputsFailClearly) {
   s = IntersectCylindersInBox(c1, p1, roi, {}, {}, &curve);
   EXPECT_STREQ(s.message(), "cylinder intersection: regions 1 and 4 are a cylinder and a plane");
   EXPECT_EQ(IntersectPlanes(p1, c1).status().code(), Code::kInvalidArgument);
-  EXPECT_EQ(IntersectPlanesInBox(p1, Plane({1, 0, 0}, {0, 0, 0}, 2), Box3{}, {}, {}, &curve).code(),
+  EXPECT_EQ(IntersectPlanesInBox(p1, test::PlanePrimitive({1, 0, 0}, {0, 0, 0}, 2), Box3{}, {}, {}, &curve).code(),
             Code::kInvalidArgument);  // empty box
   // A line longer than the output holds.
-  s = IntersectPlanesInBox(p1, Plane({1, 0, 0}, {0, 0, 0}, 2), Box3{{-1, -500, -1}, {1, 500, 1}}, {}, {},
+  s = IntersectPlanesInBox(p1, test::PlanePrimitive({1, 0, 0}, {0, 0, 0}, 2), Box3{{-1, -500, -1}, {1, 500, 1}}, {}, {},
                            &curve);
   EXPECT_EQ(s.code(), Code::kResourceExhausted);
   EXPECT_STREQ(s.message(), "intersection: more than 100 samples; raise the spacing or shrink the box");

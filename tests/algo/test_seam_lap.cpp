@@ -25,6 +25,8 @@
 #include "alloc_counter.h"
 #endif
 
+#include "primitive_fixtures.h"
+
 namespace seamhead {
 namespace {
 
@@ -574,23 +576,14 @@ TEST(SeamLap, WithoutViewpointTheWalksDecide) {
   ExpectAccurate(Evaluate(b.curve, seen, oblique), 1);
 }
 
-Primitive PlanePrimitive(const Eigen::Vector3d& n, const Eigen::Vector3d& p, int region) {
-  Primitive s;
-  s.type = Primitive::Type::kPlane;
-  s.normal = n.normalized();
-  s.point_mm = p;
-  s.region = region;
-  return s;
-}
-
 TEST(SeamLap, PairClassification) {
   const LapConfig c;
-  const Primitive floor = PlanePrimitive({0, 0, 1}, {0, 0, 0}, 1);
-  const Primitive plate = PlanePrimitive({0.02, 0, 1}, {30, 10, 8}, 2);
-  const Primitive same = PlanePrimitive({0, 0.01, 1}, {50, 50, 0.3}, 3);  // no step
-  const Primitive wall = PlanePrimitive({1, 0, 0}, {0, 0, 8}, 4);         // a right angle: fillet
-  const Primitive high = PlanePrimitive({0, 0, 1}, {0, 0, 45}, 5);        // a step beyond 30 mm
-  const Primitive tilted = PlanePrimitive({std::sin(8 * kDeg), 0, std::cos(8 * kDeg)}, {0, 0, 8}, 6);
+  const Primitive floor = test::PlanePrimitive({0, 0, 1}, {0, 0, 0}, 1);
+  const Primitive plate = test::PlanePrimitive({0.02, 0, 1}, {30, 10, 8}, 2);
+  const Primitive same = test::PlanePrimitive({0, 0.01, 1}, {50, 50, 0.3}, 3);  // no step
+  const Primitive wall = test::PlanePrimitive({1, 0, 0}, {0, 0, 8}, 4);         // a right angle: fillet
+  const Primitive high = test::PlanePrimitive({0, 0, 1}, {0, 0, 45}, 5);        // a step beyond 30 mm
+  const Primitive tilted = test::PlanePrimitive({std::sin(8 * kDeg), 0, std::cos(8 * kDeg)}, {0, 0, 8}, 6);
   Primitive cyl = plate;
   cyl.type = Primitive::Type::kCylinder;
   bool a_upper = true;

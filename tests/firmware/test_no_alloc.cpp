@@ -90,7 +90,9 @@ TEST(NoAlloc, SeamScansAfterConfigureAllocateNothing) {
       ASSERT_FALSE(seams.seams().empty()) << name << ": the seam stages found nothing, so proved nothing";
       EXPECT_EQ(seams.seams()[0].type, std::string(name) == "lap" ? SeamType::kLap : SeamType::kButt) << name;
       EXPECT_GT(r.ms.seam_detect + r.ms.seam_match + r.ms.seam_path, 0.0);
-      if (std::string(name) == "s_seam") EXPECT_TRUE(r.fit_up.checked) << r.fit_up.reason;
+      if (std::string(name) == "s_seam") {
+        EXPECT_TRUE(r.fit_up.checked) << r.fit_up.reason;
+      }
     }
   }
 }
