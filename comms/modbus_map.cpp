@@ -28,19 +28,32 @@ constexpr RegisterEntry kMap[] = {
     {"identity.max_path_pages", 7, 1, RT::kU16, 1, AC::kRo, BL::kIdentity, 1, 0, kNoRange, kNoRange, "", "pages the path can have"},
     // status
     {"status.word", 16, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "bits: 0 ready, 1 busy (capturing), 2 processing, 3 result ready, 4 fault, 5 exposure done (robot may move), 6 config pending, 7 Modbus holds control"},
-    {"status.state", 17, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "0 booting, 1 idle, 2 capturing, 3 processing, 4 fault"},
+    {"status.state", 17, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "0 booting, 1 idle, 2 capturing, 3 processing, 4 fault, 5 result ready, 6 stopping"},
     {"status.error_code", 18, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "firmware error code of the last fault, 0 none"},
     {"status.heartbeat", 19, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "incremented by the firmware while it runs (wraps)"},
     {"status.fault_count", 20, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "faults since start"},
     {"status.overwritten_results", 21, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "results replaced before any client read their header"},
-    {"status.command_source", 22, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "who holds control: 0 none, 1 Modbus, 2 digital I/O, 3 host"},
+    {"status.command_source", 22, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "who holds control: 0 none, 1 Modbus, 2 digital I/O, 3 host (local operator), 4 CAN"},
     {"status.last_command_seq", 23, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "sequence number of the last accepted command"},
     {"status.last_command", 24, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "code of the last accepted command"},
     {"status.job_id", 25, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "active job id"},
     {"status.word_order", 26, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "active word order: 0 ABCD, 1 CDAB"},
     {"status.config_status", 27, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "0 applied, 1 pending (staged, not committed), 2 last commit rejected"},
     {"status.config_error_address", 28, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "address of the register a commit rejected, 0xFFFF none"},
+    {"status.outcome_seq", 29, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "sequence number of the last answered command (any source)"},
     {"status.scan_id", 30, 1, RT::kU32, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "scan id of the published result"},
+    {"status.outcome_code", 32, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "code of the last answered command"},
+    {"status.outcome_source", 33, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "source of the last answered command: 1 Modbus, 2 digital I/O, 3 host, 4 CAN"},
+    {"status.outcome_reason", 34, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "0 accepted, else why refused: 1 busy, 2 not in control, 3 fault active, 4 no fault, 5 unknown job, 6 nothing to abort, 7 stopping, 8 bad argument, 9 previous command pending, 10 job failed"},
+    {"status.outcome_count", 35, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "answers given so far (wraps): a change means a new answer"},
+    {"status.scans_completed", 36, 1, RT::kU32, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "scans that published a result since start"},
+    {"status.scans_failed", 38, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "scans that ended in a fault since start"},
+    {"status.scans_aborted", 39, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "scans aborted by a command or SIGTERM since start"},
+    {"status.watchdog_trips", 40, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "stages that ran past their watchdog limit since start"},
+    {"status.can_error_frames", 41, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "CAN error frames seen since start"},
+    {"status.can_bus_off", 42, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "CAN bus-off events since start"},
+    {"status.modbus_clients", 43, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "Modbus TCP clients connected now"},
+    {"status.modbus_refused", 44, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "Modbus TCP connections refused since start (cap, allow-list)"},
     {"status.crc", 47, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "CRC-16/MODBUS of registers 16..46"},
     // command
     {"command.code", 64, 1, RT::kU16, 1, AC::kCommand, BL::kCommand, 1, 0, 0, 4, "", "0 none, 1 trigger, 2 abort, 3 acknowledge fault, 4 select job; acts when written"},
@@ -491,7 +504,20 @@ void ModbusServer::EncodeStatusLocked() {
   s[10] = static_cast<std::uint16_t>(active_.word_order);
   s[11] = static_cast<std::uint16_t>(config_status_);
   s[12] = config_error_address_;
+  s[13] = outcome_.seq;
   PutU32(s + 14, images_[front_].scan_id, o);
+  s[16] = static_cast<std::uint16_t>(outcome_.code);
+  s[17] = static_cast<std::uint16_t>(outcome_.source);
+  s[18] = static_cast<std::uint16_t>(outcome_.reason);
+  s[19] = outcome_count_;
+  PutU32(s + 20, st.scans_completed, o);
+  s[22] = st.scans_failed;
+  s[23] = st.scans_aborted;
+  s[24] = st.watchdog_trips;
+  s[25] = st.can_error_frames;
+  s[26] = st.can_bus_off;
+  s[27] = st.modbus_clients;
+  s[28] = st.modbus_refused;
   SetCrc(s, 32);
 }
 
@@ -549,14 +575,25 @@ Exception ModbusServer::WriteLocked(std::uint16_t address, std::span<const std::
     cmd.seq = scratch[addr::kCommandSeq];
     cmd.arg = scratch[addr::kCommandArg];
     for (int k = 0; k < 7; ++k) cmd.flange_pose[k] = GetF32(scratch.data() + addr::kFlangePose + 2 * k, active_.word_order);
+    cmd.has_pose = true;
     if (status_.command_source != CommandSource::kModbus) {
-      Reason(r, "command.code: control is held by source %d, not Modbus", static_cast<int>(status_.command_source));
+      Reason(r, "command.code: control is held by %s, not Modbus", CommandSourceName(status_.command_source));
+      RefuseLocked(cmd, Refusal::kNotInControl);
       return Exception::kServerFailure;
     }
     const bool repeat = has_last_seq_ && cmd.seq == last_seq_;
     if (!repeat) {
       if (command_pending_ && cmd.code != CommandCode::kAbort) {
         Reason(r, "command.code: the previous command (seq %u) is not taken yet", last_seq_);
+        RefuseLocked(cmd, Refusal::kPending);
+        return Exception::kServerBusy;
+      }
+      const bool busy = status_.state == HeadState::kCapturing || status_.state == HeadState::kProcessing ||
+                        status_.state == HeadState::kStopping;
+      if (busy && (cmd.code == CommandCode::kTrigger || cmd.code == CommandCode::kSelectJob)) {
+        Reason(r, "command.code = %u (%s): the head is %s", static_cast<unsigned>(cmd.code),
+               CommandCodeName(cmd.code), HeadStateName(status_.state));
+        RefuseLocked(cmd, status_.state == HeadState::kStopping ? Refusal::kStopping : Refusal::kBusy);
         return Exception::kServerBusy;
       }
       if (cmd.code == CommandCode::kTrigger) {
@@ -689,8 +726,21 @@ void ModbusServer::Publish(const ResultData& data) {
   EncodeStatusLocked();
 }
 
+void ModbusServer::RefuseLocked(const Command& cmd, Refusal reason) {
+  outcome_.seq = cmd.seq;
+  outcome_.code = cmd.code;
+  outcome_.source = CommandSource::kModbus;
+  outcome_.reason = reason;
+  ++outcome_count_;
+}
+
 void ModbusServer::SetStatus(const HeadStatus& status) {
   std::lock_guard lock(mu_);
+  if (status.outcome.count != firmware_outcomes_) {  // a new answer from the firmware
+    firmware_outcomes_ = status.outcome.count;
+    outcome_ = status.outcome;
+    ++outcome_count_;
+  }
   status_ = status;
   EncodeStatusLocked();
 }

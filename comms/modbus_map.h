@@ -12,12 +12,14 @@
 #include <mutex>
 #include <span>
 
+#include "comms/head_link.h"
+
 namespace seamhead::comms {
 
 // ---------------------------------------------------------------------------------------------------
 // The register table.
 
-inline constexpr std::uint16_t kMapVersion = 1;
+inline constexpr std::uint16_t kMapVersion = 2;
 inline constexpr std::uint16_t kVendorId = 0x5348;  // "SH"
 inline constexpr std::uint16_t kProductId = 0x0001;
 
@@ -53,14 +55,11 @@ struct BlockRange {
   bool live;                   // true: live server state; false: part of the published result image
 };
 
-inline constexpr int kMaxPrimitiveSlots = 8;
 inline constexpr int kPrimitiveSlotRegs = 32;
-inline constexpr int kPrimitiveParams = 10;
 inline constexpr int kPointsPerPage = 7;
 inline constexpr int kPathPointRegs = 16;
 inline constexpr int kPageHeaderRegs = 5;
 inline constexpr int kPageRegs = kPageHeaderRegs + kPointsPerPage * kPathPointRegs + 1;  // + crc = 118
-inline constexpr int kMaxPathPoints = 2048;
 inline constexpr int kMaxPathPages = (kMaxPathPoints + kPointsPerPage - 1) / kPointsPerPage;
 
 // Addresses of the blocks (0-based). Every block fits in one read (<= 125 registers), so a client reads a
@@ -117,44 +116,6 @@ std::uint16_t Crc16(std::span<const std::uint8_t> bytes);
 std::uint16_t Crc16Words(std::span<const std::uint16_t> words);
 
 // ---------------------------------------------------------------------------------------------------
-// The result of one scan as the caller fills it from the scan report (plain data, fixed capacity).
-
-enum class ResultStatus : std::uint16_t { kNone = 0, kOk = 1, kNoSeam = 2, kFailed = 3 };
-enum class PrimitiveType : std::uint16_t { kNone = 0, kPlane = 1, kCylinder = 2, kQuadric = 3 };
-
-struct PrimitiveData {
-  PrimitiveType type = PrimitiveType::kNone;
-  std::int16_t region = -1;
-  std::uint32_t inliers = 0;
-  float rms_mm = 0;
-  // plane: normal xyz, point xyz, extent length, width; cylinder: axis dir xyz, axis point xyz, radius,
-  // length; quadric: q0..q9 (docs/result.md).
-  std::array<float, kPrimitiveParams> params{};
-};
-
-struct PathPointData {
-  float x_mm = 0, y_mm = 0, z_mm = 0;
-  float tangent[3] = {1, 0, 0};
-  float normal[3] = {0, 0, 0};  // mean of the two surface normals, unit; 0 when unknown
-  float gap_mm = __builtin_nanf(""), mismatch_mm = __builtin_nanf("");  // NaN: not measured
-  float quality = 0;  // [0, 1]
-  std::uint8_t seam = 0, seam_type = 0;  // index of the seam, SeamType
-};
-
-struct ResultData {
-  std::uint32_t scan_id = 0;
-  ResultStatus status = ResultStatus::kNone;
-  bool fit_up_checked = false, fit_up_go = false;
-  std::uint32_t valid_points = 0;
-  double total_ms = 0;
-  float depth_min_mm = 0, depth_max_mm = 0, depth_mean_mm = 0, valid_fraction = 0;
-  int seam_count = 0;
-  int primitive_count = 0;  // all the scan found; the first kMaxPrimitiveSlots are published
-  std::array<PrimitiveData, kMaxPrimitiveSlots> primitives{};
-  int path_point_count = 0;  // all the scan found; the first kMaxPathPoints are published
-  std::array<PathPointData, kMaxPathPoints> points{};
-};
-
 // The published registers of one result: addresses [kResultHeader, kPathControl) and every path page.
 struct ResultImage {
   static constexpr int kRegs = addr::kPathControl - addr::kResultHeader;
@@ -216,9 +177,6 @@ Response CheckRequest(const ServerConfig& config, const Request& request);
 // ---------------------------------------------------------------------------------------------------
 // The server state behind the map.
 
-enum class HeadState : std::uint16_t { kBooting = 0, kIdle = 1, kCapturing = 2, kProcessing = 3, kFault = 4 };
-enum class CommandSource : std::uint16_t { kNone = 0, kModbus = 1, kDigitalIo = 2, kHost = 3 };
-enum class CommandCode : std::uint16_t { kNone = 0, kTrigger = 1, kAbort = 2, kAckFault = 3, kSelectJob = 4 };
 enum class ConfigStatus : std::uint16_t { kApplied = 0, kPending = 1, kRejected = 2 };
 
 namespace status_bit {
@@ -226,22 +184,6 @@ inline constexpr std::uint16_t kReady = 1 << 0, kBusy = 1 << 1, kProcessing = 1 
                                kFault = 1 << 4, kExposureDone = 1 << 5, kConfigPending = 1 << 6,
                                kModbusControl = 1 << 7;
 }
-
-// What the firmware reports; the server adds the rest (counters it keeps, config state, scan id, crc).
-struct HeadStatus {
-  HeadState state = HeadState::kBooting;
-  bool ready = false, exposure_done = false, fault = false;
-  std::uint16_t error_code = 0;
-  std::uint16_t heartbeat = 0;
-  std::uint16_t fault_count = 0;
-  CommandSource command_source = CommandSource::kModbus;
-};
-
-struct Command {
-  CommandCode code = CommandCode::kNone;
-  std::uint16_t seq = 0, arg = 0;
-  float flange_pose[7] = {0, 0, 0, 1, 0, 0, 0};  // x, y, z mm; qw, qx, qy, qz (trigger)
-};
 
 struct ActiveConfig {
   WordOrder word_order = WordOrder::kABCD;
@@ -266,12 +208,14 @@ class ModbusServer {
   // The command the client wrote last, once (the firmware polls it), or false.
   bool TakeCommand(Command* command);
   ActiveConfig active_config() const;
+  const ServerConfig& config() const { return config_; }
   std::uint16_t overwritten_results() const;
 
  private:
   void ReadLocked(std::uint16_t address, int quantity, std::uint16_t* out);
   void EncodeStatusLocked();
   Exception WriteLocked(std::uint16_t address, std::span<const std::uint16_t> values, Response* r);
+  void RefuseLocked(const Command& cmd, Refusal reason);
 
   ServerConfig config_;
   std::mutex publish_mu_;  // one writer of the back buffer at a time (Publish, a word order commit)
@@ -290,6 +234,9 @@ class ModbusServer {
   std::uint16_t last_seq_ = 0;
   CommandCode last_command_ = CommandCode::kNone;
   Command command_;
+  CommandOutcome outcome_;                // the last answer, the firmware's or this server's refusal
+  std::uint16_t outcome_count_ = 0;       // answers of both
+  std::uint16_t firmware_outcomes_ = 0;   // the firmware's answer count last seen
 };
 
 }  // namespace seamhead::comms

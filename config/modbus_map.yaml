@@ -4,7 +4,7 @@
 # count: values (a 3-vector of f32 has count 3, 6 registers); engineering value = raw * scale;
 # repeat/stride: slots (primitives, path points of a page); min/max: range of written values (0/0: none).
 # Document: docs/modbus.md.
-map_version: 1
+map_version: 2
 blocks:
   - {name: identity, first: 0, count: 16, live: true}
   - {name: status, first: 16, count: 32, live: true}
@@ -33,7 +33,7 @@ registers:
   - {name: status.word, address: 16, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
      description: "bits: 0 ready, 1 busy (capturing), 2 processing, 3 result ready, 4 fault, 5 exposure done (robot may move), 6 config pending, 7 Modbus holds control"}
   - {name: status.state, address: 17, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
-     description: "0 booting, 1 idle, 2 capturing, 3 processing, 4 fault"}
+     description: "0 booting, 1 idle, 2 capturing, 3 processing, 4 fault, 5 result ready, 6 stopping"}
   - {name: status.error_code, address: 18, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
      description: "firmware error code of the last fault, 0 none"}
   - {name: status.heartbeat, address: 19, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
@@ -43,7 +43,7 @@ registers:
   - {name: status.overwritten_results, address: 21, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
      description: "results replaced before any client read their header"}
   - {name: status.command_source, address: 22, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
-     description: "who holds control: 0 none, 1 Modbus, 2 digital I/O, 3 host"}
+     description: "who holds control: 0 none, 1 Modbus, 2 digital I/O, 3 host (local operator), 4 CAN"}
   - {name: status.last_command_seq, address: 23, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
      description: "sequence number of the last accepted command"}
   - {name: status.last_command, address: 24, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
@@ -56,8 +56,34 @@ registers:
      description: "0 applied, 1 pending (staged, not committed), 2 last commit rejected"}
   - {name: status.config_error_address, address: 28, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
      description: "address of the register a commit rejected, 0xFFFF none"}
+  - {name: status.outcome_seq, address: 29, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "sequence number of the last answered command (any source)"}
   - {name: status.scan_id, address: 30, count: 1, type: u32, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
      description: "scan id of the published result"}
+  - {name: status.outcome_code, address: 32, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "code of the last answered command"}
+  - {name: status.outcome_source, address: 33, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "source of the last answered command: 1 Modbus, 2 digital I/O, 3 host, 4 CAN"}
+  - {name: status.outcome_reason, address: 34, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "0 accepted, else why refused: 1 busy, 2 not in control, 3 fault active, 4 no fault, 5 unknown job, 6 nothing to abort, 7 stopping, 8 bad argument, 9 previous command pending, 10 job failed"}
+  - {name: status.outcome_count, address: 35, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "answers given so far (wraps): a change means a new answer"}
+  - {name: status.scans_completed, address: 36, count: 1, type: u32, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "scans that published a result since start"}
+  - {name: status.scans_failed, address: 38, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "scans that ended in a fault since start"}
+  - {name: status.scans_aborted, address: 39, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "scans aborted by a command or SIGTERM since start"}
+  - {name: status.watchdog_trips, address: 40, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "stages that ran past their watchdog limit since start"}
+  - {name: status.can_error_frames, address: 41, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "CAN error frames seen since start"}
+  - {name: status.can_bus_off, address: 42, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "CAN bus-off events since start"}
+  - {name: status.modbus_clients, address: 43, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "Modbus TCP clients connected now"}
+  - {name: status.modbus_refused, address: 44, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
+     description: "Modbus TCP connections refused since start (cap, allow-list)"}
   - {name: status.crc, address: 47, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
      description: "CRC-16/MODBUS of registers 16..46"}
   - {name: command.code, address: 64, count: 1, type: u16, scale: 1, access: command, block: command, repeat: 1, stride: 0, min: 0, max: 4, unit: "",

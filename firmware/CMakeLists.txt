@@ -5,6 +5,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 # Scan engine, measurement pipeline, worker pool.
 add_library(seamhead_fw STATIC
+  engine/depth_summary.cpp
   engine/frame_plan.cpp
   engine/scan_engine.cpp
   engine/thread_pool.cpp
@@ -31,7 +32,16 @@ target_link_libraries(seamhead_target_sim PUBLIC seamhead_fw seamhead_fw_config 
 add_library(seamhead_target_linux STATIC targets/linux/linux_target.cpp)
 target_link_libraries(seamhead_target_linux PUBLIC seamhead_fw seamhead_fw_config seamhead_hal_linux seamhead_hal_null)
 
+# The long-running service: state machine, controller links, journald logs, systemd notification.
+add_library(seamhead_service STATIC
+  service/head_service.cpp
+  service/links.cpp
+  service/log.cpp
+  service/result_data.cpp
+  service/sd_notify.cpp)
+target_link_libraries(seamhead_service PUBLIC seamhead_fw seamhead_comms seamhead_modbus_tcp)
+
 # The head's executable.
 add_executable(seamhead-head head/main.cpp)
-target_link_libraries(seamhead-head PRIVATE seamhead_target_sim seamhead_target_linux seamhead_result seamhead_comms)
+target_link_libraries(seamhead-head PRIVATE seamhead_target_sim seamhead_target_linux seamhead_result seamhead_service)
 target_compile_definitions(seamhead-head PRIVATE SEAMHEAD_VERSION="${PROJECT_VERSION}")

@@ -45,6 +45,20 @@ target_compile_definitions(unit_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
 gtest_discover_tests(unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # The allocation test replaces global operator new/malloc: its own binary.
+# The head's service on the simulated head: state machine, refusals, faults, watchdog, jobs, stop.
+add_executable(service_tests firmware/test_head_service.cpp)
+target_include_directories(service_tests PRIVATE support)
+target_link_libraries(service_tests PRIVATE seamhead_service seamhead_target_sim GTest::gtest GTest::gtest_main)
+target_compile_definitions(service_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
+gtest_discover_tests(service_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system TIMEOUT 120)
+if(NOT SEAMHEAD_SANITIZE)
+  add_executable(service_alloc_tests firmware/test_head_service.cpp support/alloc_counter.cpp)
+  target_include_directories(service_alloc_tests PRIVATE support)
+  target_link_libraries(service_alloc_tests PRIVATE seamhead_service seamhead_target_sim GTest::gtest GTest::gtest_main)
+  target_compile_definitions(service_alloc_tests PRIVATE ${SEAMHEAD_TEST_DEFS} SEAMHEAD_ALLOC_COUNTER)
+  gtest_discover_tests(service_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system TIMEOUT 120)
+endif()
+
 add_executable(alloc_tests firmware/test_no_alloc.cpp support/alloc_counter.cpp)
 target_include_directories(alloc_tests PRIVATE support)
 target_link_libraries(alloc_tests PRIVATE seamhead_tools GTest::gtest)
@@ -135,3 +149,22 @@ if(SEAMHEAD_BENCH)
   target_link_libraries(bench_pipeline PRIVATE seamhead_tools)
   target_compile_definitions(bench_pipeline PRIVATE SEAMHEAD_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
 endif()
+
+# --- Modbus TCP ADU framing and decoding tests (comms/test_modbus_adu.cpp) ---
+target_sources(unit_tests PRIVATE comms/test_modbus_adu.cpp)
+# --- end modbus_adu tests ---
+
+# ---- CAN protocol and link (comms/can_protocol, comms/can_link; docs/can.md) ----------------------------
+add_executable(can_unit_tests comms/test_can_protocol.cpp comms/test_can_link.cpp)
+target_link_libraries(can_unit_tests PRIVATE seamhead_comms nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
+target_compile_definitions(can_unit_tests PRIVATE SEAMHEAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(can_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+# The link allocates nothing after Open (its own binary: counting allocator; not under the sanitizers).
+if(NOT SEAMHEAD_SANITIZE)
+  add_executable(can_alloc_tests comms/test_can_link.cpp support/alloc_counter.cpp)
+  target_include_directories(can_alloc_tests PRIVATE support)
+  target_link_libraries(can_alloc_tests PRIVATE seamhead_comms GTest::gtest GTest::gtest_main)
+  target_compile_definitions(can_alloc_tests PRIVATE SEAMHEAD_ALLOC_COUNTER)
+  gtest_discover_tests(can_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system)
+endif()
+# ---- end CAN ----------------------------------------------------------------------------------------------

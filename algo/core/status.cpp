@@ -26,6 +26,8 @@ const char* CodeName(Code code) {
       return "data loss";
     case Code::kInternal:
       return "internal";
+    case Code::kCancelled:
+      return "cancelled";
   }
   return "unknown";
 }

@@ -22,6 +22,7 @@ enum class Code {
   kResourceExhausted,   // a fixed capacity is too small for the request
   kDataLoss,            // a frame or file arrived damaged
   kInternal,            // a bug: an invariant did not hold
+  kCancelled,           // stopped on request (abort, shutdown)
 };
 
 const char* CodeName(Code code);

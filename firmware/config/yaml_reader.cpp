@@ -108,6 +108,12 @@ Result<std::string> YamlNode::String(const char* key) const {
   return v;
 }
 
+Result<std::string> YamlNode::AsString() const {
+  std::string v;
+  if (!node_.IsScalar() || !Convert(node_, &v)) return Error(nullptr, "is not a string");
+  return v;
+}
+
 Result<std::vector<double>> YamlNode::Numbers(const char* key, int n) const {
   if (!Has(key)) return Error(key, "is missing");
   const YAML::Node s = node_[key];

@@ -30,6 +30,8 @@ class YamlNode {
   Result<int> Integer(const char* key, int fallback) const;
   Result<bool> Boolean(const char* key, bool fallback) const;
   Result<std::string> String(const char* key) const;
+  // This node itself as a string (a list item).
+  Result<std::string> AsString() const;
   // A flow or block sequence of exactly n numbers.
   Result<std::vector<double>> Numbers(const char* key, int n) const;
   // OpenCV FileStorage matrix (!!opencv-matrix: rows, cols, dt, data).

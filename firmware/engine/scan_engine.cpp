@@ -83,7 +83,8 @@ Status ScanEngine::Configure(const StereoCalibration& calib, const Rectification
   }
   Eigen::Matrix4d cam_from_rect = Eigen::Matrix4d::Identity();
   cam_from_rect.topLeftCorner<3, 3>() = rect.R1.transpose();
-  SH_TRY(pipeline_.Configure(rect, calib.robot_from_cam * cam_from_rect, w, h, plan.patterns(), config,
+  mount_from_rect_ = calib.robot_from_cam * cam_from_rect;
+  SH_TRY(pipeline_.Configure(rect, mount_from_rect_, w, h, plan.patterns(), config,
                              executor_, devices_.clock));
   state_ = State::kIdle;
   return Status::Ok();
@@ -126,6 +127,8 @@ Status ScanEngine::Capture(ScanReport* r) {
     return s.WithContext("frame 0 (%s): ", role);
   for (int i = 0; i < plan_.count; ++i) {
     role = hal::IlluminationName(plan_.frames[i].what);
+    if (cancel_ && cancel_->load(std::memory_order_relaxed))
+      return Status::Error(Code::kCancelled, "frame %d (%s): aborted on request", i, role);
     Result<hal::StereoFrame> got = camera.Acquire(clock.DeadlineIn(config_.frame_timeout_ms));
     if (!got.ok()) return got.status().WithContext("frame %d (%s): ", i, role);
     const hal::StereoFrame frame = *got;
@@ -191,7 +194,7 @@ Status ScanEngine::Scan(ScanReport* report) {
   const hal::TimeNs t_start = clock.Now();
 
   state_ = State::kCapturing;
-  if (Status s = Capture(&r); !s.ok()) return Fail(s);
+  if (Status s = Capture(&r); !s.ok()) return s.code() == Code::kCancelled ? Cancelled(s) : Fail(s);
   if (progress_) {
     progress_(progress_ctx_, "capture", r.ms.capture);
     progress_(progress_ctx_, "rectify", r.ms.rectify);
@@ -212,7 +215,7 @@ Status ScanEngine::Scan(ScanReport* report) {
   if (Status s = pipeline_.Run({match_left_.data(), static_cast<std::size_t>(n)},
                                {match_right_.data(), static_cast<std::size_t>(n)}, gray, gray_right, &r);
       !s.ok())
-    return Fail(s);
+    return s.code() == Code::kCancelled ? Cancelled(s) : Fail(s);
   r.ms.total = static_cast<double>(clock.Now() - t_start) / hal::kNsPerMs;
   state_ = State::kIdle;
   return Status::Ok();

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 
@@ -47,6 +48,19 @@ class ScanEngine {
     pipeline_.SetProgress(fn, context);
   }
 
+  // A flag another thread sets to abort the scan in progress: checked before every frame and between
+  // pipeline stages; Scan() then returns kCancelled (the state becomes kIdle, not kFault). Null: none.
+  void SetCancelFlag(const std::atomic<bool>* flag) {
+    cancel_ = flag;
+    pipeline_.SetCancelFlag(flag);
+  }
+  // The robot's flange pose in its base frame at the trigger, for a head carried by the robot: the
+  // calibration's robot frame is then the flange frame, and the results come out in the base frame.
+  // Identity (the default) leaves them in the calibration's robot frame. No allocation.
+  void SetFlangePose(const Eigen::Matrix4d& base_from_flange) {
+    pipeline_.SetRobotFromRect(base_from_flange * mount_from_rect_);
+  }
+
   State state() const { return state_; }
   const FramePlan& plan() const { return plan_; }
   const ScanConfig& config() const { return config_; }
@@ -75,6 +89,10 @@ class ScanEngine {
     state_ = State::kFault;
     return s;
   }
+  Status Cancelled(Status s) {
+    state_ = State::kIdle;
+    return s;
+  }
 
   State state_ = State::kUnconfigured;
   StereoCalibration calib_;
@@ -96,6 +114,8 @@ class ScanEngine {
   std::uint32_t next_scan_id_ = 1;
   ProgressFn progress_ = nullptr;
   void* progress_ctx_ = nullptr;
+  const std::atomic<bool>* cancel_ = nullptr;
+  Eigen::Matrix4d mount_from_rect_ = Eigen::Matrix4d::Identity();  // robot (or flange) <- rectified left
 };
 
 // Renders the saw-tooth sequence at the projector's size and stores it in

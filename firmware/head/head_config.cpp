@@ -205,6 +205,116 @@ Status ReadLinuxDevices(const YamlNode& root, const std::string& path, LinuxDevi
   return Status::Ok();
 }
 
+Status ReadService(const YamlNode& root, ServiceSettings* out) {
+  ServiceSettings s;
+  if (root.Has("service")) {
+    SH_ASSIGN_OR_RETURN(YamlNode n, root.Child("service"));
+    SH_ASSIGN_OR_RETURN(s.control, OptionalString(n, "control", "modbus"));
+    if (s.control != "modbus" && s.control != "can" && s.control != "gpio" && s.control != "local")
+      return n.Error("control", ("is '" + s.control + "'; one of modbus, can, gpio, local").c_str());
+    SH_ASSIGN_OR_RETURN(s.watchdog_ms, n.Integer("watchdog_ms", s.watchdog_ms));
+    if (s.watchdog_ms < 50 || s.watchdog_ms > 3600000) return n.Error("watchdog_ms", "must be within 50..3600000");
+    SH_ASSIGN_OR_RETURN(s.stop_timeout_ms, n.Integer("stop_timeout_ms", s.stop_timeout_ms));
+    if (s.stop_timeout_ms < 0 || s.stop_timeout_ms > 600000) return n.Error("stop_timeout_ms", "must be within 0..600000");
+    SH_ASSIGN_OR_RETURN(std::string on_stop, OptionalString(n, "on_stop", "finish"));
+    if (on_stop != "finish" && on_stop != "abort") return n.Error("on_stop", "must be finish or abort");
+    s.abort_on_stop = on_stop == "abort";
+    SH_ASSIGN_OR_RETURN(std::string mount, OptionalString(n, "mount", "static"));
+    if (mount != "static" && mount != "flange") return n.Error("mount", "must be static or flange");
+    s.flange_mounted = mount == "flange";
+    SH_ASSIGN_OR_RETURN(s.results_dir, OptionalString(n, "results_dir", ""));
+    SH_ASSIGN_OR_RETURN(s.job, n.Integer("job", 0));
+  }
+  if (root.Has("modbus")) {
+    SH_ASSIGN_OR_RETURN(YamlNode n, root.Child("modbus"));
+    SH_ASSIGN_OR_RETURN(s.modbus, n.Boolean("enabled", true));
+    SH_ASSIGN_OR_RETURN(s.modbus_bind, OptionalString(n, "bind", "0.0.0.0"));
+    SH_ASSIGN_OR_RETURN(s.modbus_port, n.Integer("port", 502));
+    if (s.modbus_port < 0 || s.modbus_port > 65535) return n.Error("port", "must be within 0..65535 (0: any free port)");
+    SH_ASSIGN_OR_RETURN(s.modbus_unit_id, n.Integer("unit_id", 1));
+    if (s.modbus_unit_id < 1 || s.modbus_unit_id > 247) return n.Error("unit_id", "must be within 1..247");
+    SH_ASSIGN_OR_RETURN(std::string wrong, OptionalString(n, "wrong_unit_id", "ignore"));
+    if (wrong != "ignore" && wrong != "refuse") return n.Error("wrong_unit_id", "must be ignore or refuse");
+    s.modbus_refuse_wrong_unit = wrong == "refuse";
+    SH_ASSIGN_OR_RETURN(s.modbus_max_clients, n.Integer("max_clients", 8));
+    if (s.modbus_max_clients < 1 || s.modbus_max_clients > 64) return n.Error("max_clients", "must be within 1..64");
+    SH_ASSIGN_OR_RETURN(s.modbus_idle_timeout_ms, n.Integer("idle_timeout_ms", 60000));
+    if (s.modbus_idle_timeout_ms < 0) return n.Error("idle_timeout_ms", "must be >= 0 (0: never)");
+    SH_ASSIGN_OR_RETURN(s.modbus_byte_timeout_ms, n.Integer("byte_timeout_ms", 500));
+    if (s.modbus_byte_timeout_ms < 1 || s.modbus_byte_timeout_ms > 60000) return n.Error("byte_timeout_ms", "must be within 1..60000");
+    SH_ASSIGN_OR_RETURN(std::string order, OptionalString(n, "word_order", "ABCD"));
+    if (order != "ABCD" && order != "CDAB") return n.Error("word_order", "must be ABCD or CDAB");
+    s.modbus_word_order = order == "CDAB" ? 1 : 0;
+    if (n.Has("allow")) {
+      SH_ASSIGN_OR_RETURN(YamlNode a, n.Child("allow"));
+      if (!a.IsSequence()) return n.Error("allow", "must be a list of IPv4 addresses or a.b.c.d/n");
+      for (int i = 0; i < a.size(); ++i) {
+        const YamlNode item = a.At(i);
+        SH_ASSIGN_OR_RETURN(std::string v, item.AsString());
+        s.modbus_allow.push_back(v);
+      }
+    }
+  }
+  if (root.Has("can")) {
+    SH_ASSIGN_OR_RETURN(YamlNode n, root.Child("can"));
+    SH_ASSIGN_OR_RETURN(s.can, n.Boolean("enabled", true));
+    SH_ASSIGN_OR_RETURN(s.can_interface, OptionalString(n, "interface", "can0"));
+    SH_ASSIGN_OR_RETURN(s.can_node_id, n.Integer("node_id", 1));
+    if (s.can_node_id < 1 || s.can_node_id > 127) return n.Error("node_id", "must be within 1..127");
+    SH_ASSIGN_OR_RETURN(s.can_heartbeat_ms, n.Integer("heartbeat_ms", 100));
+    if (s.can_heartbeat_ms < 10 || s.can_heartbeat_ms > 10000) return n.Error("heartbeat_ms", "must be within 10..10000");
+  }
+  if (s.control == "can" && !s.can) return root.Error("service", "control: can needs a `can:` section with enabled: true");
+  if (s.control == "modbus" && !s.modbus) return root.Error("service", "control: modbus needs Modbus enabled");
+  *out = std::move(s);
+  return Status::Ok();
+}
+
+Status ReadJobs(const YamlNode& root, const std::string& path, const HeadConfig& head, std::vector<JobConfig>* out) {
+  out->clear();
+  if (!root.Has("jobs")) {
+    JobConfig j;
+    j.id = 0;
+    j.name = "default";
+    j.scan_file = head.scan_file;
+    j.scan = head.scan;
+    out->push_back(std::move(j));
+    return Status::Ok();
+  }
+  SH_ASSIGN_OR_RETURN(YamlNode jobs, root.Child("jobs"));
+  if (!jobs.IsSequence() || jobs.size() == 0) return root.Error("jobs", "must be a list of {id, name, scan, working_range_mm}");
+  for (int i = 0; i < jobs.size(); ++i) {
+    const YamlNode n = jobs.At(i);
+    JobConfig j;
+    SH_ASSIGN_OR_RETURN(j.id, n.Integer("id"));
+    if (j.id < 0 || j.id > 999) return n.Error("id", "must be within 0..999");
+    for (const JobConfig& o : *out)
+      if (o.id == j.id) return n.Error("id", "is used by another job");
+    SH_ASSIGN_OR_RETURN(j.name, OptionalString(n, "name", ""));
+    j.scan = head.scan;
+    j.scan_file = head.scan_file;
+    if (n.Has("scan")) {
+      SH_ASSIGN_OR_RETURN(YamlNode scan, n.Child("scan"));
+      if (scan.IsMap()) {
+        SH_ASSIGN_OR_RETURN(j.scan, ReadScanConfig(scan, path));
+        j.scan_file.clear();
+      } else {
+        SH_ASSIGN_OR_RETURN(std::string f, n.String("scan"));
+        j.scan_file = Resolve(path, f);
+        SH_ASSIGN_OR_RETURN(j.scan, LoadScanConfig(j.scan_file));
+      }
+    }
+    if (n.Has("working_range_mm")) {
+      SH_ASSIGN_OR_RETURN(std::vector<double> r, n.Numbers("working_range_mm", 2));
+      if (!(r[0] > 0 && r[1] > r[0])) return n.Error("working_range_mm", "must be [near, far] with 0 < near < far");
+      j.scan.near_mm = r[0];
+      j.scan.far_mm = r[1];
+    }
+    out->push_back(std::move(j));
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 const char* BackendName(HeadConfig::Backend backend) {
@@ -265,6 +375,12 @@ Result<HeadConfig> LoadHeadConfig(const std::string& path) {
   }
   SH_ASSIGN_OR_RETURN(c.threads, root.Integer("threads", 0));
   if (c.threads < 0 || c.threads > 64) return root.Error("threads", "must be within 0..64 (0: one per core)");
+  SH_TRY(ReadService(root, &c.service));
+  SH_TRY(ReadJobs(root, path, c, &c.jobs));
+  bool found = false;
+  for (const JobConfig& j : c.jobs) found = found || j.id == c.service.job;
+  if (!found) return root.Error("service", ("job: " + std::to_string(c.service.job) + " is not among the jobs").c_str());
+  if (!c.service.results_dir.empty()) c.service.results_dir = Resolve(path, c.service.results_dir);
   return c;
 }
 

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "algo/core/status.h"
 #include "firmware/engine/scan_config.h"
@@ -34,6 +35,38 @@ struct LinuxDevicesConfig {
   std::optional<DlpWiring> projector;  // none: no projector (the null projector, always ready)
 };
 
+// A job: a named set of scan settings stored on the head; the controller selects one by id.
+struct JobConfig {
+  int id = 0;
+  std::string name;
+  std::string scan_file;  // empty: inline or the head's own scan settings
+  ScanConfig scan;
+};
+
+// The long-running service (`seamhead-head --config X` without --once): state machine, command source,
+// watchdog, Modbus TCP server, CAN link (docs/service.md).
+struct ServiceSettings {
+  std::string control = "modbus";  // who holds control: modbus, can, gpio, local
+  int watchdog_ms = 20000;
+  bool abort_on_stop = false;
+  int stop_timeout_ms = 10000;
+  bool flange_mounted = false;  // mount: flange (the head rides on the robot) or static
+  std::string results_dir;      // diagnostic: write result.json / cloud.ply of each scan here (allocates)
+  int job = 0;                  // the job at start
+  // modbus
+  bool modbus = true;
+  std::string modbus_bind = "0.0.0.0";
+  int modbus_port = 502, modbus_unit_id = 1, modbus_max_clients = 8;
+  int modbus_idle_timeout_ms = 60000, modbus_byte_timeout_ms = 500;
+  bool modbus_refuse_wrong_unit = false;
+  int modbus_word_order = 0;  // 0 ABCD, 1 CDAB
+  std::vector<std::string> modbus_allow;
+  // can
+  bool can = false;
+  std::string can_interface = "can0";
+  int can_node_id = 1, can_heartbeat_ms = 100;
+};
+
 struct HeadConfig {
   enum class Backend { kSim, kV4l2 };
   std::string file;  // where it was read from
@@ -48,6 +81,8 @@ struct HeadConfig {
   std::string scan_file;  // empty when the scan keys are inline
   ScanConfig scan;
   int threads = 0;  // worker threads, 0: one per core
+  ServiceSettings service;
+  std::vector<JobConfig> jobs;  // at least one: without `jobs:`, job 0 "default" with the scan above
 };
 
 const char* BackendName(HeadConfig::Backend backend);

@@ -2,11 +2,15 @@
 // one file and runs scans through the same engine and pipeline as every
 // target. No OpenCV, no host tools: only device code is linked.
 //
-//   seamhead-head --config <head.yaml> --once [--out <dir>]
+//   seamhead-head --config <head.yaml> [--sim <scene.yaml>]          the service
+//   seamhead-head --config <head.yaml> [--sim <scene.yaml>] --once [--out <dir>]
 //   seamhead-head --config <head.yaml> --probe
 //   seamhead-head --version
+#include <signal.h>
+
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <memory>
 #include <string>
 
@@ -19,6 +23,10 @@
 #include "firmware/targets/linux/linux_target.h"
 #include "firmware/targets/sim/sim_files.h"
 #include "firmware/targets/sim/sim_target.h"
+#include "firmware/service/head_service.h"
+#include "firmware/service/links.h"
+#include "firmware/service/log.h"
+#include "firmware/service/sd_notify.h"
 
 #ifndef SEAMHEAD_VERSION
 #define SEAMHEAD_VERSION "0.0.0"
@@ -29,10 +37,15 @@ namespace {
 using namespace seamhead;
 
 constexpr const char* kUsage =
-    "usage: seamhead-head --config <head.yaml> --once [--out <dir>]\n"
+    "usage: seamhead-head --config <head.yaml> [--sim <scene.yaml>]\n"
+    "       seamhead-head --config <head.yaml> [--sim <scene.yaml>] --once [--out <dir>]\n"
     "       seamhead-head --config <head.yaml> --probe\n"
     "       seamhead-head --version\n"
-    "  --config  the head's configuration (backend, devices, calibration, scan), see docs/config.md\n"
+    "  --config  the head's configuration (backend, devices, calibration, scan, service, modbus, can, jobs),\n"
+    "            see docs/config.md and docs/service.md\n"
+    "  (none)    run as a service: scans on command from Modbus TCP, CAN or the scan-request line until\n"
+    "            SIGTERM (docs/service.md); SIGUSR1 stalls / resumes the simulated cameras (fault test)\n"
+    "  --sim     run on the simulated head looking at this scene, whatever the configured backend\n"
     "  --once    run one scan, print its summary and exit\n"
     "  --out     with --once: write <dir>/result.json and <dir>/cloud.ply\n"
     "  --probe   list the cameras with their formats and the GPIO chips and lines the configuration\n"
@@ -158,10 +171,226 @@ int Probe(const fw::HeadConfig& config) {
   return 0;
 }
 
+
+// ---------------------------------------------------------------------------------------------------
+// The service.
+
+std::uint32_t VersionNumber(const char* v) {
+  unsigned a = 0, b = 0, c = 0;
+  std::sscanf(v, "%u.%u.%u", &a, &b, &c);
+  return (a & 0xFF) << 16 | (b & 0xFF) << 8 | (c & 0xFF);
+}
+
+class SimScanTarget final : public fw::ScanTarget {
+ public:
+  SimScanTarget(int threads, sim::RigConfig rig, sim::Scene scene, StereoCalibration calib)
+      : target_(threads), rig_(std::move(rig)), scene_(std::move(scene)), calib_(calib) {}
+  Status Configure(const fw::ScanConfig& scan) override { return target_.Configure(rig_, scene_, scan, &calib_); }
+  fw::ScanEngine& engine() override { return target_.engine(); }
+  sim::SimHead& head() { return target_.head(); }
+
+ private:
+  fw::SimTarget target_;
+  sim::RigConfig rig_;
+  sim::Scene scene_;
+  StereoCalibration calib_;
+};
+
+class LinuxScanTarget final : public fw::ScanTarget {
+ public:
+  LinuxScanTarget(int threads, const fw::LinuxDevicesConfig& devices, StereoCalibration calib)
+      : target_(threads), devices_(devices), calib_(calib) {}
+  Status Configure(const fw::ScanConfig& scan) override {
+    SH_TRY(target_.Configure(devices_, calib_, scan));
+    target_.Describe(stderr);
+    return Status::Ok();
+  }
+  fw::ScanEngine& engine() override { return target_.engine(); }
+  hal::DigitalIn* scan_request() { return target_.scan_request(); }
+
+ private:
+  fw::LinuxTarget target_;
+  fw::LinuxDevicesConfig devices_;
+  StereoCalibration calib_;
+};
+
+comms::CommandSource ControlSource(const std::string& s) {
+  if (s == "can") return comms::CommandSource::kCan;
+  if (s == "gpio") return comms::CommandSource::kDigitalIo;
+  if (s == "local") return comms::CommandSource::kHost;
+  return comms::CommandSource::kModbus;
+}
+
+// Diagnostic output of every scan (service.results_dir): result.json, cloud.ply, seam_<i>.csv.
+void WriteResults(const std::string& dir, const fw::ScanReport& report, const fw::ScanEngine& engine,
+                  const std::string& source) {
+  Status s = fw::MakeDirectory(dir);
+  if (s.ok()) s = fw::WritePly(dir + "/cloud.ply", engine.points());
+  if (s.ok()) s = fw::WriteSeamFiles(dir, engine.pipeline().seams());
+  if (s.ok()) s = fw::WriteJsonFile(dir + "/result.json.tmp", fw::ResultJson(report, engine, source));
+  if (s.ok() && std::rename((dir + "/result.json.tmp").c_str(), (dir + "/result.json").c_str()) != 0)
+    s = Status::Error(Code::kUnavailable, "%s/result.json: rename failed", dir.c_str());
+  if (!s.ok()) fw::Log(fw::LogPriority::kWarning, "results_dir: %s", s.message());
+}
+
+int RunService(const fw::HeadConfig& config) {
+  const fw::ServiceSettings& set = config.service;
+  // Signals are taken by this thread only (sigtimedwait below): block them before any thread starts.
+  sigset_t signals;
+  sigemptyset(&signals);
+  for (int sig : {SIGTERM, SIGINT, SIGHUP, SIGUSR1}) sigaddset(&signals, sig);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  signal(SIGPIPE, SIG_IGN);  // a client gone mid-reply is an error value, not the end of the process
+
+  std::unique_ptr<fw::ScanTarget> target;
+  SimScanTarget* sim_target = nullptr;
+  hal::DigitalIn* scan_request = nullptr;
+  std::string source;
+  if (config.backend == fw::HeadConfig::Backend::kSim) {
+    Result<sim::RigConfig> rig = fw::LoadRig(config.sim_rig);
+    if (!rig.ok()) return Fail(rig.status());
+    Result<sim::Scene> scene = fw::LoadScene(config.sim_scene);
+    if (!scene.ok()) return Fail(scene.status());
+    StereoCalibration calib = sim::TrueCalibration(*rig);
+    if (!config.calibration_is_rig_truth) {
+      Result<StereoCalibration> c = fw::LoadCalibration(config.calibration);
+      if (!c.ok()) return Fail(c.status());
+      calib = *c;
+    }
+    auto t = std::make_unique<SimScanTarget>(config.threads, std::move(*rig), std::move(*scene), calib);
+    sim_target = t.get();
+    target = std::move(t);
+    source = "sim:" + config.sim_scene;
+    fw::Log(fw::LogPriority::kInfo, "backend sim: rig %s, scene %s, calibration %s", config.sim_rig.c_str(),
+            config.sim_scene.c_str(), config.calibration_is_rig_truth ? "rig truth" : config.calibration.c_str());
+  } else {
+    Result<StereoCalibration> calib = fw::LoadCalibration(config.calibration);
+    if (!calib.ok()) return Fail(calib.status());
+    auto t = std::make_unique<LinuxScanTarget>(config.threads, config.linux_devices, *calib);
+    target = std::move(t);
+    source = "v4l2";
+  }
+
+  std::vector<fw::Job> jobs;
+  for (const fw::JobConfig& j : config.jobs)
+    jobs.push_back(fw::Job{static_cast<std::uint16_t>(j.id), j.name, j.scan});
+  fw::ServiceConfig sc;
+  sc.control = ControlSource(set.control);
+  sc.watchdog_ms = set.watchdog_ms;
+  sc.abort_on_stop = set.abort_on_stop;
+  sc.stop_timeout_ms = set.stop_timeout_ms;
+  sc.flange_mounted = set.flange_mounted;
+  fw::HeadService service(*target, sc, std::move(jobs));
+  if (!set.results_dir.empty())
+    service.SetResultHook([dir = set.results_dir, source](const fw::ScanReport& r, const fw::ScanEngine& e) {
+      WriteResults(dir, r, e, source);
+    });
+
+  // Modbus TCP.
+  const fw::JobConfig* first = nullptr;
+  for (const fw::JobConfig& j : config.jobs)
+    if (j.id == set.job) first = &j;
+  comms::ServerConfig mc;
+  mc.unit_id = static_cast<std::uint8_t>(set.modbus_unit_id);
+  mc.wrong_unit = set.modbus_refuse_wrong_unit ? comms::UnitIdPolicy::kRefuse : comms::UnitIdPolicy::kIgnore;
+  mc.firmware_version = VersionNumber(SEAMHEAD_VERSION);
+  comms::ActiveConfig active;
+  active.word_order = set.modbus_word_order == 1 ? comms::WordOrder::kCDAB : comms::WordOrder::kABCD;
+  active.job_id = static_cast<std::uint16_t>(set.job);
+  active.near_mm = static_cast<float>(first->scan.near_mm);
+  active.far_mm = static_cast<float>(first->scan.far_mm);
+  auto modbus_map = std::make_unique<comms::ModbusServer>(mc, active);
+  std::unique_ptr<comms::ModbusTcpServer> modbus_tcp;
+  std::unique_ptr<fw::ModbusLink> modbus_link;
+  if (set.modbus) {
+    comms::ModbusTcpConfig tc;
+    tc.bind = set.modbus_bind;
+    tc.port = set.modbus_port;
+    tc.max_clients = set.modbus_max_clients;
+    tc.idle_timeout_ms = set.modbus_idle_timeout_ms;
+    tc.byte_timeout_ms = set.modbus_byte_timeout_ms;
+    tc.allow = set.modbus_allow;
+    modbus_tcp = std::make_unique<comms::ModbusTcpServer>(*modbus_map, tc);
+    modbus_link = std::make_unique<fw::ModbusLink>(*modbus_map, modbus_tcp.get());
+    (void)service.AddLink(modbus_link.get());
+  }
+  // CAN.
+  std::unique_ptr<comms::CanLink> can;
+  std::unique_ptr<fw::CanControllerLink> can_link;
+  if (set.can) {
+    comms::CanConfig cc;
+    cc.node_id = static_cast<std::uint8_t>(set.can_node_id);
+    cc.heartbeat_ms = set.can_heartbeat_ms;
+    can = std::make_unique<comms::CanLink>(cc);
+    if (Status s = can->Open(set.can_interface.c_str()); !s.ok()) return Fail(s.WithContext("can: "));
+    can_link = std::make_unique<fw::CanControllerLink>(*can);
+    (void)service.AddLink(can_link.get());
+    fw::Log(fw::LogPriority::kNotice, "can: %s, node id %d, heartbeat every %d ms", set.can_interface.c_str(),
+            set.can_node_id, set.can_heartbeat_ms);
+  }
+  std::unique_ptr<fw::DigitalInputLink> line_link;
+
+  if (Status s = service.Start(static_cast<std::uint16_t>(set.job)); !s.ok()) return Fail(s);
+  if (auto* lt = dynamic_cast<LinuxScanTarget*>(target.get())) scan_request = lt->scan_request();
+  if (scan_request) {  // the line exists once the target is configured
+    line_link = std::make_unique<fw::DigitalInputLink>(*scan_request);
+    (void)service.AddLink(line_link.get());
+    line_link->Start();
+    fw::Log(fw::LogPriority::kNotice, "scan-request line: a rising edge triggers a scan%s",
+            sc.control == comms::CommandSource::kDigitalIo ? "" : " (refused: control is not gpio)");
+  }
+  if (modbus_tcp) {
+    if (Status s = modbus_tcp->Start(); !s.ok()) {
+      service.Stop();
+      return Fail(s);
+    }
+    fw::Log(fw::LogPriority::kNotice, "modbus: listening on %s:%d (unit id %d, at most %d clients%s)",
+            set.modbus_bind.c_str(), modbus_tcp->port(), set.modbus_unit_id, set.modbus_max_clients,
+            set.modbus_allow.empty() ? "" : ", allow-list");
+  }
+  fw::NotifySystemd("READY=1\nSTATUS=ready");
+
+  const std::uint64_t wd_us = fw::SystemdWatchdogUs();
+  const long tick_ms = wd_us ? static_cast<long>(std::max<std::uint64_t>(wd_us / 2000, 50)) : 1000;
+  bool stalled = false;
+  int rc = 0;
+  for (;;) {
+    timespec ts{tick_ms / 1000, (tick_ms % 1000) * 1000000};
+    const int sig = sigtimedwait(&signals, nullptr, &ts);
+    if (sig < 0) {
+      if (wd_us && service.healthy()) fw::NotifySystemd("WATCHDOG=1");
+      continue;
+    }
+    if (sig == SIGUSR1) {
+      if (!sim_target) {
+        fw::Log(fw::LogPriority::kWarning, "SIGUSR1: camera stall injection needs the sim backend");
+        continue;
+      }
+      stalled = !stalled;
+      sim_target->head().SetStalled(stalled);
+      fw::Log(fw::LogPriority::kWarning, "SIGUSR1: simulated cameras %s", stalled ? "stalled (deliver nothing)" : "resumed");
+      continue;
+    }
+    fw::Log(fw::LogPriority::kNotice, "%s: stopping (%s the scan in progress)", strsignal(sig),
+            set.abort_on_stop ? "aborting" : "finishing");
+    break;
+  }
+  fw::NotifySystemd("STOPPING=1");
+  service.Stop();
+  if (line_link) line_link->Stop();
+  if (modbus_tcp) modbus_tcp->Stop();
+  if (can) can->Stop();
+  const comms::HeadStatus st = service.status();
+  fw::Log(fw::LogPriority::kNotice, "stopped: %u scans completed, %u failed, %u aborted, %u faults", st.scans_completed,
+          st.scans_failed, st.scans_aborted, st.fault_count);
+  (void)target->engine().Stop();
+  return rc;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string config_path, out;
+  std::string config_path, out, sim_scene;
   bool once = false, probe = false;
   for (int i = 1; i < argc; ++i) {
     const char* a = argv[i];
@@ -180,6 +409,8 @@ int main(int argc, char** argv) {
       if (!value(&config_path)) return Usage("--config needs a file");
     } else if (!std::strcmp(a, "--out")) {
       if (!value(&out)) return Usage("--out needs a directory");
+    } else if (!std::strcmp(a, "--sim")) {
+      if (!value(&sim_scene)) return Usage("--sim needs a scene file");
     } else if (!std::strcmp(a, "--once")) {
       once = true;
     } else if (!std::strcmp(a, "--probe")) {
@@ -190,10 +421,19 @@ int main(int argc, char** argv) {
   }
   if (config_path.empty()) return Usage("--config <head.yaml> is required");
   if (once && probe) return Usage("give --once or --probe, not both");
-  if (!once && !probe)
-    return Usage("--once or --probe is required (the long-running service is not built yet)");
-  if (probe && !out.empty()) return Usage("--out goes with --once");
+  if (!once && !out.empty()) return Usage("--out goes with --once");
   Result<fw::HeadConfig> config = fw::LoadHeadConfig(config_path);
   if (!config.ok()) return Fail(config.status());
-  return probe ? Probe(*config) : RunOnce(*config, out);
+  if (!sim_scene.empty()) {
+    // The simulated head looking at this scene, whatever backend the file names.
+    if (config->sim_rig.empty()) {
+      const std::size_t slash = config_path.rfind('/');
+      config->sim_rig = (slash == std::string::npos ? std::string(".") : config_path.substr(0, slash)) + "/rig.yaml";
+    }
+    if (config->backend != fw::HeadConfig::Backend::kSim) config->calibration_is_rig_truth = true;
+    config->backend = fw::HeadConfig::Backend::kSim;
+    config->sim_scene = sim_scene;
+  }
+  if (probe) return Probe(*config);
+  return once ? RunOnce(*config, out) : RunService(*config);
 }

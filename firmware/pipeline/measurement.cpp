@@ -91,6 +91,14 @@ ImageView<const std::int32_t> MeasurementPipeline::labels() const {
   return workpiece_.segmenter().labels();
 }
 
+namespace {
+Status Continue(const std::atomic<bool>* cancel, const char* next) {
+  if (cancel && cancel->load(std::memory_order_relaxed))
+    return Status::Error(Code::kCancelled, "aborted on request before %s", next);
+  return Status::Ok();
+}
+}  // namespace
+
 double MeasurementPipeline::Stage(const char* name, hal::TimeNs since) {
   const double ms = static_cast<double>(clock_->Now() - since) / hal::kNsPerMs;
   if (progress_) progress_(progress_ctx_, name, ms);
@@ -104,6 +112,7 @@ Status MeasurementPipeline::Run(std::span<const Gray8> left, std::span<const Gra
   hal::TimeNs t0 = clock_->Now();
   SH_TRY(matcher_.Match(left, right, disparity_.view(), &r->match, executor_));
   r->ms.match = Stage("match", t0);
+  SH_TRY(Continue(cancel_, "filter"));
 
   t0 = clock_->Now();
   r->speckle_removed = 0;
@@ -123,6 +132,7 @@ Status MeasurementPipeline::Run(std::span<const Gray8> left, std::span<const Gra
   SH_TRY(ScatterToGrid(points_, width_, height_, grid_.get()));
   r->ms.triangulate = Stage("triangulate", t0);
   r->valid_points = points_.count;
+  SH_TRY(Continue(cancel_, "mesh"));
 
   if (config_.mesh_enabled) {
     t0 = clock_->Now();
@@ -135,12 +145,14 @@ Status MeasurementPipeline::Run(std::span<const Gray8> left, std::span<const Gra
     t0 = clock_->Now();
     SH_TRY(workpiece_.SegmentSurfaces(grid(), &r->workpiece));
     r->ms.segment = Stage("segment", t0);
+    SH_TRY(Continue(cancel_, "fit"));
     t0 = clock_->Now();
     SH_TRY(workpiece_.FitPrimitives(grid(), &r->workpiece));
     r->ms.fit = Stage("fit", t0);
   }
   seams_.clear();
   r->fit_up = FitUpReport{};
+  SH_TRY(Continue(cancel_, "seams"));
   if (config_.seams_enabled) {
     const SeamGeometry geometry{rect_.Q, rect_.P1, robot_from_rect_};
     const bool butt = !gray.empty() && !gray_right.empty();

@@ -8,6 +8,8 @@
 // allocates every buffer; Run() allocates nothing.
 #pragma once
 
+#include <atomic>
+
 #include <Eigen/Core>
 #include <memory>
 #include <span>
@@ -49,6 +51,8 @@ class MeasurementPipeline {
   // Where the points go (rectified left camera -> robot), e.g. after a new
   // flange pose. Does not allocate.
   void SetRobotFromRect(const Eigen::Matrix4d& robot_from_rect);
+  // A flag another thread sets to abort the scan: Run() checks it between stages and returns kCancelled.
+  void SetCancelFlag(const std::atomic<bool>* flag) { cancel_ = flag; }
   void SetProgress(ProgressFn fn, void* context) {
     progress_ = fn;
     progress_ctx_ = context;
@@ -93,6 +97,7 @@ class MeasurementPipeline {
   std::unique_ptr<std::uint8_t[]> gray_;
   std::unique_ptr<std::int32_t[]> pixel_;
   PointBuffer points_;
+  const std::atomic<bool>* cancel_ = nullptr;
   ProgressFn progress_ = nullptr;
   void* progress_ctx_ = nullptr;
 };
