@@ -59,6 +59,13 @@ if(NOT SEAMHEAD_SANITIZE)
   gtest_discover_tests(service_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system TIMEOUT 120)
 endif()
 
+# The running service driven by Modbus clients nobody here wrote (python3-pymodbus, mbpoll).
+add_test(NAME peers.modbus_pymodbus_mbpoll
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/comms/test_modbus_peers.py
+                 --head $<TARGET_FILE:seamhead-head> --source ${PROJECT_SOURCE_DIR}
+                 --work ${CMAKE_BINARY_DIR}/test-modbus-peers)
+set_tests_properties(peers.modbus_pymodbus_mbpoll PROPERTIES LABELS "system" TIMEOUT 180 SKIP_RETURN_CODE 77)
+
 add_executable(alloc_tests firmware/test_no_alloc.cpp support/alloc_counter.cpp)
 target_include_directories(alloc_tests PRIVATE support)
 target_link_libraries(alloc_tests PRIVATE seamhead_tools GTest::gtest)

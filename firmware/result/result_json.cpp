@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <vector>
 
+#include "firmware/engine/depth_summary.h"
+
 namespace seamhead::fw {
 
 Json ResultJson(const ScanReport& r, const ScanEngine& engine, const std::string& source) {
@@ -21,6 +23,9 @@ Json ResultJson(const ScanReport& r, const ScanEngine& engine, const std::string
                      {"seam_detect", r.ms.seam_detect}, {"seam_match", r.ms.seam_match},
                      {"seam_path", r.ms.seam_path},     {"total", r.ms.total}};
   j["valid_points"] = r.valid_points;
+  const DepthSummary depth = SummarizeDepth(engine.disparity(), engine.rectification().Q);
+  j["depth"] = {{"min_mm", depth.min_mm}, {"max_mm", depth.max_mm}, {"mean_mm", depth.mean_mm},
+                {"valid_fraction", depth.valid_fraction}};
   j["frames"] = r.frames;
   j["pattern_frames"] = engine.plan().patterns();
   j["first_sequence"] = r.first_sequence;

@@ -238,8 +238,8 @@ void HeadService::PushStatus() {
     if (status_.state == HeadState::kCapturing && exposure_done_.load()) status_.state = HeadState::kProcessing;
     st = status_;
   }
-  for (ControllerLink* l : std::span(links_.data(), static_cast<std::size_t>(link_count_.load(std::memory_order_acquire)))) l->AddCounters(&st);
-  for (ControllerLink* l : std::span(links_.data(), static_cast<std::size_t>(link_count_.load(std::memory_order_acquire)))) l->SetStatus(st);
+  for (ControllerLink* l : Links()) l->AddCounters(&st);
+  for (ControllerLink* l : Links()) l->SetStatus(st);
 }
 
 void HeadService::OnProgress(void* self, const char* stage, double) {
@@ -256,7 +256,7 @@ void HeadService::ControlLoop() {
       std::lock_guard lock(mu_);
       if (stop_threads_) break;
     }
-    for (ControllerLink* l : std::span(links_.data(), static_cast<std::size_t>(link_count_.load(std::memory_order_acquire)))) {
+    for (ControllerLink* l : Links()) {
       comms::Command c;
       while (l->TakeCommand(&c)) {
         const CommandOutcome o = Submit(l->source(), c);
@@ -327,7 +327,8 @@ void HeadService::RunScan() {
   const bool tripped = watchdog_tripped_.load();
   if (s.ok() && !tripped && !cancel_.load()) {
     FillResultData(report, engine, result_.get());
-    for (ControllerLink* l : std::span(links_.data(), static_cast<std::size_t>(link_count_.load(std::memory_order_acquire)))) l->Publish(*result_);
+    if (hook_) hook_(report, engine);  // diagnostic files first: a client that sees the result finds them
+    for (ControllerLink* l : Links()) l->Publish(*result_);
     {
       std::lock_guard lock(mu_);
       has_result_ = true;
@@ -339,7 +340,6 @@ void HeadService::RunScan() {
     PushStatus();
     Log(LogPriority::kInfo, "scan %u: %d valid points, %d seam(s), %d path points, %.0f ms", report.scan_id,
         report.valid_points, result_->seam_count, result_->path_point_count, report.ms.total);
-    if (hook_) hook_(report, engine);
     return;
   }
   std::lock_guard lock(mu_);

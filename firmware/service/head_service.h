@@ -20,6 +20,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <span>
 #include <string>
 #include <thread>
 #include <vector>
@@ -72,7 +73,7 @@ struct ServiceConfig {
   bool flange_mounted = false;  // the head rides on the robot: a trigger's flange pose moves the results
 };
 
-// Called on the scan thread after a result is published (e.g. to write result files); may allocate.
+// Called on the scan thread before a result is published (diagnostic result files); may allocate.
 using ResultHook = std::function<void(const ScanReport& report, const ScanEngine& engine)>;
 
 class HeadService {
@@ -109,6 +110,9 @@ class HeadService {
   void PushStatus();
   static void OnProgress(void* self, const char* stage, double ms);
   const Job* FindJob(std::uint16_t id) const;
+  std::span<ControllerLink* const> Links() const {
+    return {links_.data(), static_cast<std::size_t>(link_count_.load(std::memory_order_acquire))};
+  }
 
   ScanTarget& target_;
   ServiceConfig config_;
