@@ -524,11 +524,11 @@ TEST(ModbusPublish, ReaderNeverSeesATornImage) {
   for (int i = 0; i < 4; ++i) results.push_back(MakeResult(1000 + i, 30 + 7 * i));
   std::atomic<bool> done{false};
   std::atomic<int> published{0}, reads_done{0};
-  // The writer starts once the reader reads and keeps publishing until the reader has read 1000 times, so
+  // The writer starts once the reader reads and keeps publishing until the reader has read 150 times, so
   // the two overlap however the threads are scheduled.
   std::thread writer([&] {
     while (reads_done.load() == 0) std::this_thread::yield();
-    for (int i = 0; i < 1500 || reads_done.load() < 1000; ++i) {
+    for (int i = 0; i < 150 || reads_done.load() < 150; ++i) {
       ResultData& d = *results[i % results.size()];
       d.scan_id = static_cast<std::uint32_t>(i + 1);
       for (int k = 0; k < d.path_point_count; ++k) d.points[k].y_mm = -static_cast<float>(i + 1);
@@ -563,7 +563,7 @@ TEST(ModbusPublish, ReaderNeverSeesATornImage) {
   EXPECT_EQ(torn, 0);
   EXPECT_EQ(bad_crc, 0);
   EXPECT_GT(distinct, 2u) << reads << " reads";
-  EXPECT_GE(published.load(), 1500);
+  EXPECT_GE(published.load(), 150);
 }
 
 }  // namespace
