@@ -175,3 +175,21 @@ if(NOT SEAMHEAD_SANITIZE)
   gtest_discover_tests(can_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system)
 endif()
 # ---- end CAN ----------------------------------------------------------------------------------------------
+
+# ---- vm.can_service: seamhead-head as a CAN service in QEMU (Debian's kernel, vcan) ---------------------
+# tests/vm/check_can_service.py boots one VM (scripts/vm/vmtest, modules can can-raw can-dev vcan) running
+# tests/vm/can_service.sh: the SocketCan.* gtests against the kernel, then the head with CAN control driven
+# by can-utils' cansend; the candump -L log comes back on the console and is decoded on the host with
+# tests/comms/dbc_decode.py against config/seamhead.dbc and result.json. Sanitizer builds are not booted.
+if(NOT SEAMHEAD_SANITIZE AND TARGET seamhead-head)
+  if(NOT SEAMHEAD_VM_DIR)
+    set(SEAMHEAD_VM_DIR ${CMAKE_BINARY_DIR}/vm)
+  endif()
+  add_test(NAME vm.can_service
+    COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/vm/check_can_service.py --build ${CMAKE_BINARY_DIR}
+            --head $<TARGET_FILE:seamhead-head> --unit-tests $<TARGET_FILE:can_unit_tests>
+            --vm-dir ${SEAMHEAD_VM_DIR} --vm-timeout 170)
+  set_tests_properties(vm.can_service PROPERTIES
+    LABELS "system;vm" SKIP_RETURN_CODE 77 TIMEOUT 400 RESOURCE_LOCK seamhead_vm)
+endif()
+# ---- end vm.can_service -----------------------------------------------------------------------------------

@@ -6,13 +6,17 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <mutex>
 #include <thread>
 #include <vector>
 
+#include "firmware/service/links.h"
 #include "firmware/targets/sim/sim_target.h"
+#include "hal/clock.h"
 #include "sim_fixtures.h"
 #ifdef SEAMHEAD_ALLOC_COUNTER
 #include "alloc_counter.h"
@@ -282,6 +286,82 @@ TEST(HeadService, StopFinishesTheScanInProgressOrAbortsIt) {
     service.Stop();
     EXPECT_EQ(service.status().scans_aborted, 1);
     EXPECT_EQ(service.status().scans_completed, 0u);
+  }
+}
+
+Eigen::Vector3d Centroid(const PointBuffer& p) {
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (int i = 0; i < p.count; ++i) c += Eigen::Vector3d(p.xyz[3 * i], p.xyz[3 * i + 1], p.xyz[3 * i + 2]);
+  return c / std::max(1, p.count);
+}
+
+TEST(HeadService, AFlangeMountedHeadReturnsResultsInTheBaseFrameOfTheTriggersPose) {
+  TestTarget target;
+  ServiceConfig config;
+  config.flange_mounted = true;
+  HeadService service(target, config, Jobs());
+  ASSERT_TRUE(service.Start(0).ok());
+  comms::Command c = Cmd(CommandCode::kTrigger, 1);
+  c.has_pose = true;  // identity: the flange frame
+  ASSERT_EQ(service.Submit(CommandSource::kModbus, c).reason, Refusal::kNone);
+  ASSERT_TRUE(WaitState(service, HeadState::kResultReady));
+  const Eigen::Vector3d flange = Centroid(target.engine().points());
+  // The flange at (250, -40, 900) mm, turned 90 degrees about the base z axis.
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()));
+  const float pose[7] = {250, -40, 900, static_cast<float>(q.w()), static_cast<float>(q.x()),
+                         static_cast<float>(q.y()), static_cast<float>(q.z())};
+  c.seq = 2;
+  std::copy(pose, pose + 7, c.flange_pose);
+  ASSERT_EQ(service.Submit(CommandSource::kModbus, c).reason, Refusal::kNone);
+  ASSERT_TRUE(WaitState(service, HeadState::kResultReady));
+  ASSERT_EQ(service.status().scans_completed, 2u);
+  const Eigen::Vector3d base = Centroid(target.engine().points());
+  const Eigen::Vector3d want = q.toRotationMatrix() * flange + Eigen::Vector3d(250, -40, 900);
+  EXPECT_LT((base - want).norm(), 0.1) << "base " << base.transpose() << ", expected " << want.transpose();
+}
+
+// A scan-request line whose edges the test makes.
+class TestLine final : public hal::DigitalIn {
+ public:
+  void Raise() { pending_.store(true); }
+
+ private:
+  Result<bool> DoGetState() override { return false; }
+  Result<hal::Edge> DoWaitEdge(hal::TimeNs deadline) override {
+    hal::SteadyClock clock;
+    while (clock.Now() < deadline) {
+      if (pending_.exchange(false)) return hal::Edge{true, clock.Now()};
+      std::this_thread::sleep_for(1ms);
+    }
+    return Status::Error(Code::kDeadlineExceeded, "no edge");
+  }
+  std::atomic<bool> pending_{false};
+};
+
+TEST(HeadService, TheScanRequestLineTriggersWhenItHoldsControlAndIsRefusedOtherwise) {
+  for (CommandSource control : {CommandSource::kDigitalIo, CommandSource::kModbus}) {
+    TestTarget target;
+    ServiceConfig config;
+    config.control = control;
+    HeadService service(target, config, Jobs());
+    TestLine line;
+    DigitalInputLink link(line);
+    ASSERT_TRUE(service.AddLink(&link).ok());
+    ASSERT_TRUE(service.Start(0).ok());
+    link.Start();
+    line.Raise();
+    if (control == CommandSource::kDigitalIo) {
+      EXPECT_TRUE(WaitState(service, HeadState::kResultReady));
+      EXPECT_EQ(service.status().outcome.source, CommandSource::kDigitalIo);
+    } else {
+      const auto until = std::chrono::steady_clock::now() + 5s;
+      while (service.status().outcome.count == 0 && std::chrono::steady_clock::now() < until)
+        std::this_thread::sleep_for(2ms);
+      EXPECT_EQ(service.status().outcome.reason, Refusal::kNotInControl);
+      EXPECT_EQ(service.status().state, HeadState::kIdle);
+    }
+    EXPECT_EQ(link.edges(), 1u);
+    link.Stop();
   }
 }
 
