@@ -38,9 +38,10 @@ add_executable(unit_tests
   firmware/test_thread_pool.cpp
   tools/test_registration.cpp
   tools/test_sim_eval_seams.cpp
-  comms/test_modbus_map.cpp)
+  comms/test_modbus_map.cpp
+  comms/test_modbus_tcp.cpp)
 target_include_directories(unit_tests PRIVATE support)
-target_link_libraries(unit_tests PRIVATE seamhead_tools seamhead_hal_mock seamhead_hal_null seamhead_comms yaml-cpp GTest::gtest GTest::gtest_main)
+target_link_libraries(unit_tests PRIVATE seamhead_tools seamhead_hal_mock seamhead_hal_null seamhead_comms seamhead_modbus_tcp yaml-cpp GTest::gtest GTest::gtest_main)
 target_compile_definitions(unit_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
 gtest_discover_tests(unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 

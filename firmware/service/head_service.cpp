@@ -299,7 +299,11 @@ void HeadService::ScanLoop() {
     {
       std::unique_lock lock(mu_);
       work_cv_.wait(lock, [&] { return stop_threads_ || work_ != Work::kNone; });
-      if (stop_threads_) return;
+      if (stop_threads_) {
+        if (work_ == Work::kScan) ++status_.scans_aborted;  // accepted, not started: it does not run
+        work_ = Work::kNone;
+        return;
+      }
       work = work_;
     }
     if (work == Work::kScan) RunScan();

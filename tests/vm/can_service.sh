@@ -8,6 +8,7 @@
 #
 # Brings up vcan0, runs the SocketCan.* gtests against the kernel, starts candump -L and the head
 # (CAN holds control), then plays the PLC with cansend:
+#   seq 32 acknowledge fault while the head still boots (one reply; what it says is reported);
 #   seq 1 trigger (accepted) -> the result streams;  seq 2 trigger at once (busy, 1);
 #   seq 3 a 5-byte command (bad argument, 8);
 #   SIGUSR1 (cameras stall), seq 4 trigger (accepted, the scan fails: fault 4 / camera_timeout 1),
@@ -112,6 +113,14 @@ sleep 0.3
 step "head start"
 ./seamhead-head --config config/head-vm-can.yaml > /tmp/head.log 2>&1 &
 head_pid=$!
+wait_log 0 " $HB#" 30 || fail "no heartbeat within 30 s"
+# (0) while the head still configures (booting): an acknowledge fault, harmless whatever the answer.
+if grep " $HB#" $log | tail -1 | grep -q "#00"; then
+  step "booting heartbeat seen"
+  send 3 32
+else
+  step "the head was no longer booting at its first heartbeat: no command sent while booting"
+fi
 wait_log 0 " $HB#01" 60 || fail "no idle heartbeat within 60 s"
 step "first idle heartbeat"
 sleep 1.5  # an idle stretch for the period
