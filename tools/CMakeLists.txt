@@ -20,3 +20,12 @@ target_include_directories(seamhead_tools PUBLIC ${OpenCV_INCLUDE_DIRS})
 add_executable(seamhead cli/main.cpp cli/cli_scan.cpp cli/cli_calibration.cpp)
 target_link_libraries(seamhead PRIVATE seamhead_tools)
 target_compile_definitions(seamhead PRIVATE SEAMHEAD_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+
+# ---- Modbus TCP load/stress client (scripts/stress-modbus; not a test, not in ctest) ----------------
+# A host tool speaking only the libmodbus client API; it includes comms/modbus_map.h for the addresses
+# and the CRC-16/MODBUS helper (pure code in seamhead_comms) and links no firmware code.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(STRESS_LIBMODBUS REQUIRED IMPORTED_TARGET libmodbus)
+add_executable(seamhead-modbus-stress modbus_stress.cpp)
+target_link_libraries(seamhead-modbus-stress PRIVATE seamhead_comms PkgConfig::STRESS_LIBMODBUS Threads::Threads)
+# ---- end Modbus TCP stress ---------------------------------------------------------------------------

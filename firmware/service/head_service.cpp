@@ -306,10 +306,10 @@ void HeadService::ScanLoop() {
       }
       work = work_;
     }
+    // Each clears work_ in the same locked step that makes the head ready again, so that a trigger seen
+    // right after the ready bit is accepted.
     if (work == Work::kScan) RunScan();
     else RunJob();
-    std::lock_guard lock(mu_);
-    work_ = Work::kNone;
   }
 }
 
@@ -335,6 +335,7 @@ void HeadService::RunScan() {
     for (ControllerLink* l : Links()) l->Publish(*result_);
     {
       std::lock_guard lock(mu_);
+      work_ = Work::kNone;
       has_result_ = true;
       ++status_.scans_completed;
       status_.state = HeadState::kResultReady;
@@ -347,6 +348,7 @@ void HeadService::RunScan() {
     return;
   }
   std::lock_guard lock(mu_);
+  work_ = Work::kNone;
   if (tripped) {
     ++status_.scans_failed;  // the watchdog already set the fault
     Log(LogPriority::kErr, "scan %u: ended after the watchdog: %s", report.scan_id, s.ok() ? "completed late" : s.message());
@@ -394,6 +396,7 @@ void HeadService::RunJob() {
   target_.engine().SetCancelFlag(&cancel_);
   target_.engine().SetProgress(&HeadService::OnProgress, this);
   std::lock_guard lock(mu_);
+  work_ = Work::kNone;
   if (s.ok()) {
     status_.job_id = job->id;
     has_result_ = false;
