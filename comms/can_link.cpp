@@ -367,7 +367,9 @@ bool CanLink::NextFrame(Clock::time_point now, can::Frame* f, int* what) {
   if (heartbeat_now_ || now >= next_heartbeat_) {
     *f = can::EncodeHeartbeat(cfg_.node_id, can::MakeHeartbeat(status_, stream_slot_ >= 0, last_scan_id_));
     heartbeat_now_ = false;
-    next_heartbeat_ = After(now, cfg_.heartbeat_ms);
+    // From the time it is really sent, not the loop's `now`: a thread held up between the two would
+    // otherwise send the next heartbeat at once.
+    next_heartbeat_ = After(Clock::now(), cfg_.heartbeat_ms);
     *what = kWhatHeartbeat;
     return true;
   }

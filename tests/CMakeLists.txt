@@ -191,6 +191,6 @@ if(NOT SEAMHEAD_SANITIZE AND TARGET seamhead-head)
             --head $<TARGET_FILE:seamhead-head> --unit-tests $<TARGET_FILE:can_unit_tests>
             --vm-dir ${SEAMHEAD_VM_DIR} --vm-timeout 170)
   set_tests_properties(vm.can_service PROPERTIES
-    LABELS "system;vm" SKIP_RETURN_CODE 77 TIMEOUT 400 RESOURCE_LOCK seamhead_vm)
+    LABELS "system;vm" SKIP_RETURN_CODE 77 TIMEOUT 300 RESOURCE_LOCK seamhead_vm)
 endif()
 # ---- end vm.can_service -----------------------------------------------------------------------------------

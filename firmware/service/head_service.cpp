@@ -67,6 +67,9 @@ Status HeadService::AddLink(ControllerLink* link) {
   if (n >= kMaxLinks) return Status::Error(Code::kResourceExhausted, "service: more than %d links", kMaxLinks);
   links_[n] = link;
   link_count_.store(n + 1, std::memory_order_release);
+  // The link knows at once who holds control and that the head is booting (a CAN link opened before
+  // Start would otherwise refuse commands with its default status).
+  link->SetStatus(status());
   return Status::Ok();
 }
 

@@ -98,7 +98,12 @@ ip link add dev vcan0 type vcan || fail "ip link add vcan0 type vcan"
 ip link set up vcan0 || fail "ip link set up vcan0"
 ip link show vcan0
 
-step "SocketCan gtests against the kernel"
+# vcan has no bit rate: a result stream (LinkOverTheKernel: 603 frames) arrives as fast as the link
+# writes it, and a socket with the default receive buffer (212992 bytes, a few hundred frames) drops
+# the rest when its reader lags (seen: 4 of 6 runs lost 40..190 frames). A real bus paces the frames;
+# here every socket gets room for a whole stream.
+echo 4194304 > /proc/sys/net/core/rmem_default || fail "net.core.rmem_default"
+step "SocketCan gtests against the kernel (rmem_default $(cat /proc/sys/net/core/rmem_default))"
 SEAMHEAD_CAN_IF=vcan0 ./can_unit_tests --gtest_filter='SocketCan.*' > /tmp/gtest.log 2>&1
 rc=$?
 sed 's/^/  | /' /tmp/gtest.log

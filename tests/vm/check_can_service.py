@@ -143,6 +143,12 @@ def check_heartbeats(frames):
         print(f"NOTE: {no_control} of {len(booting)} booting heartbeats ({booting[-1]['t'] - booting[0]['t']:.1f} s "
               f"while the head configured) say CAN does not hold control (status bit 6 clear), although "
               f"service.control is can")
+    # The firmware's heartbeat counter (firmware/service/head_service.cpp, every 100 ms) keeps moving.
+    run = hb[len(booting):]
+    steps = [(b["signals"]["counter"] - a["signals"]["counter"]) % 256 for a, b in zip(run, run[1:])]
+    elapsed = run[-1]["t"] - run[0]["t"]
+    check(0.5 * elapsed / 0.1 <= sum(steps) <= 1.5 * elapsed / 0.1 + 1 and max(steps) < 128,
+          f"firmware counter advanced {sum(steps)} in {elapsed:.1f} s (expected about {elapsed / 0.1:.0f})")
     return hb
 
 
