@@ -90,22 +90,33 @@ int ScanOnce(fw::ScanEngine& engine, const fw::HeadConfig& config, const std::st
   return 0;
 }
 
-int RunSim(const fw::HeadConfig& config, const std::string& out) {
-  Result<sim::RigConfig> rig = fw::LoadRig(config.sim_rig);
-  if (!rig.ok()) return Fail(rig.status());
-  Result<sim::Scene> scene = fw::LoadScene(config.sim_scene);
-  if (!scene.ok()) return Fail(scene.status());
-  StereoCalibration calib = sim::TrueCalibration(*rig);
-  if (!config.calibration_is_rig_truth) {
-    Result<StereoCalibration> c = fw::LoadCalibration(config.calibration);
-    if (!c.ok()) return Fail(c.status());
-    calib = *c;
+// The simulated head's files: rig, scene and the calibration (the rig's truth or a file).
+struct SimFiles {
+  sim::RigConfig rig;
+  sim::Scene scene;
+  StereoCalibration calib;
+};
+
+Result<SimFiles> LoadSimFiles(const fw::HeadConfig& config) {
+  SimFiles f;
+  SH_ASSIGN_OR_RETURN(f.rig, fw::LoadRig(config.sim_rig));
+  SH_ASSIGN_OR_RETURN(f.scene, fw::LoadScene(config.sim_scene));
+  if (config.calibration_is_rig_truth) {
+    f.calib = sim::TrueCalibration(f.rig);
+  } else {
+    SH_ASSIGN_OR_RETURN(f.calib, fw::LoadCalibration(config.calibration));
   }
+  return f;
+}
+
+int RunSim(const fw::HeadConfig& config, const std::string& out) {
+  Result<SimFiles> files = LoadSimFiles(config);
+  if (!files.ok()) return Fail(files.status());
   std::fprintf(stderr, "[seamhead-head] backend sim: rig %s, scene %s; calibration %s\n",
                config.sim_rig.c_str(), config.sim_scene.c_str(),
                config.calibration_is_rig_truth ? "rig truth" : config.calibration.c_str());
   auto target = std::make_unique<fw::SimTarget>(config.threads);
-  if (Status s = target->Configure(*rig, *scene, config.scan, &calib); !s.ok()) return Fail(s);
+  if (Status s = target->Configure(files->rig, files->scene, config.scan, &files->calib); !s.ok()) return Fail(s);
   const int rc = ScanOnce(target->engine(), config, out, "sim:" + config.sim_scene);
   (void)target->engine().Stop();
   return rc;
@@ -247,17 +258,10 @@ int RunService(const fw::HeadConfig& config) {
   hal::DigitalIn* scan_request = nullptr;
   std::string source;
   if (config.backend == fw::HeadConfig::Backend::kSim) {
-    Result<sim::RigConfig> rig = fw::LoadRig(config.sim_rig);
-    if (!rig.ok()) return Fail(rig.status());
-    Result<sim::Scene> scene = fw::LoadScene(config.sim_scene);
-    if (!scene.ok()) return Fail(scene.status());
-    StereoCalibration calib = sim::TrueCalibration(*rig);
-    if (!config.calibration_is_rig_truth) {
-      Result<StereoCalibration> c = fw::LoadCalibration(config.calibration);
-      if (!c.ok()) return Fail(c.status());
-      calib = *c;
-    }
-    auto t = std::make_unique<SimScanTarget>(config.threads, std::move(*rig), std::move(*scene), calib);
+    Result<SimFiles> files = LoadSimFiles(config);
+    if (!files.ok()) return Fail(files.status());
+    auto t = std::make_unique<SimScanTarget>(config.threads, std::move(files->rig), std::move(files->scene),
+                                             files->calib);
     sim_target = t.get();
     target = std::move(t);
     source = "sim:" + config.sim_scene;

@@ -18,6 +18,7 @@
 #include <span>
 
 #include "comms/modbus_adu.h"
+#include "tests/support/modbus_fixtures.h"
 
 namespace {
 
@@ -31,38 +32,6 @@ using namespace seamhead::comms;
 constexpr ServerConfig kServerConfig{
     .unit_id = 1, .wrong_unit = UnitIdPolicy::kRefuse, .firmware_version = 0x010203};
 
-void FillResult(ResultData* d) {  // as tests/comms/test_modbus_map.cpp MakeResult(42, 20)
-  d->scan_id = 42;
-  d->status = ResultStatus::kOk;
-  d->valid_points = 100042;
-  d->total_ms = 812.4;
-  d->depth_min_mm = 530.5f;
-  d->depth_max_mm = 690.25f;
-  d->depth_mean_mm = 601.125f;
-  d->valid_fraction = 0.8765f;
-  d->seam_count = 1;
-  d->primitive_count = 2;
-  d->primitives[0].type = PrimitiveType::kPlane;
-  d->primitives[0].region = 3;
-  d->primitives[0].inliers = 5000;
-  d->primitives[0].rms_mm = 0.05f;
-  d->primitives[0].params = {0, 0, 1, 10, 20, 600, 200, 100, 0, 0};
-  d->primitives[1].type = PrimitiveType::kCylinder;
-  d->primitives[1].params = {1, 0, 0, 0, 0, 650, 40, 300, 0, 0};
-  d->path_point_count = 20;
-  for (int i = 0; i < d->path_point_count; ++i) {
-    PathPointData& p = d->points[i];
-    p.x_mm = static_cast<float>(i) + 0.5f;
-    p.y_mm = -42;
-    p.z_mm = 600;
-    p.tangent[0] = 0.6f, p.tangent[1] = -0.8f, p.tangent[2] = 0;
-    p.normal[2] = 1;
-    p.gap_mm = i % 2 ? 1.23f : __builtin_nanf("");
-    p.mismatch_mm = -0.47f;
-    p.quality = 0.9f;
-    p.seam_type = 1;
-  }
-}
 
 struct Fixture {
   ModbusServer server{kServerConfig};
@@ -73,7 +42,7 @@ struct Fixture {
     st.ready = true;
     st.command_source = CommandSource::kModbus;  // commands are accepted (and refused as busy, 06)
     server.SetStatus(st);
-    FillResult(&result);
+    seamhead::test::FillResult(&result, 42, 20);
     server.Publish(result);
   }
 };
