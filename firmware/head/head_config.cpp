@@ -205,6 +205,31 @@ Status ReadLinuxDevices(const YamlNode& root, const std::string& path, LinuxDevi
   return Status::Ok();
 }
 
+// `scan:` of `parent`: a scan.yaml path (resolved against the head file) or the keys inline. `file` is
+// cleared for inline settings.
+Status ReadScanKey(const YamlNode& parent, const std::string& path, ScanConfig* scan, std::string* file) {
+  SH_ASSIGN_OR_RETURN(YamlNode n, parent.Child("scan"));
+  if (n.IsMap()) {
+    SH_ASSIGN_OR_RETURN(*scan, ReadScanConfig(n, path));
+    file->clear();
+    return Status::Ok();
+  }
+  SH_ASSIGN_OR_RETURN(std::string f, parent.String("scan"));
+  *file = Resolve(path, f);
+  SH_ASSIGN_OR_RETURN(*scan, LoadScanConfig(*file));
+  return Status::Ok();
+}
+
+// `working_range_mm: [near, far]` of `node`, when given.
+Status ReadWorkingRange(const YamlNode& node, ScanConfig* scan) {
+  if (!node.Has("working_range_mm")) return Status::Ok();
+  SH_ASSIGN_OR_RETURN(std::vector<double> r, node.Numbers("working_range_mm", 2));
+  if (!(r[0] > 0 && r[1] > r[0])) return node.Error("working_range_mm", "must be [near, far] with 0 < near < far");
+  scan->near_mm = r[0];
+  scan->far_mm = r[1];
+  return Status::Ok();
+}
+
 Status ReadService(const YamlNode& root, ServiceSettings* out) {
   ServiceSettings s;
   if (root.Has("service")) {
@@ -293,23 +318,8 @@ Status ReadJobs(const YamlNode& root, const std::string& path, const HeadConfig&
     SH_ASSIGN_OR_RETURN(j.name, OptionalString(n, "name", ""));
     j.scan = head.scan;
     j.scan_file = head.scan_file;
-    if (n.Has("scan")) {
-      SH_ASSIGN_OR_RETURN(YamlNode scan, n.Child("scan"));
-      if (scan.IsMap()) {
-        SH_ASSIGN_OR_RETURN(j.scan, ReadScanConfig(scan, path));
-        j.scan_file.clear();
-      } else {
-        SH_ASSIGN_OR_RETURN(std::string f, n.String("scan"));
-        j.scan_file = Resolve(path, f);
-        SH_ASSIGN_OR_RETURN(j.scan, LoadScanConfig(j.scan_file));
-      }
-    }
-    if (n.Has("working_range_mm")) {
-      SH_ASSIGN_OR_RETURN(std::vector<double> r, n.Numbers("working_range_mm", 2));
-      if (!(r[0] > 0 && r[1] > r[0])) return n.Error("working_range_mm", "must be [near, far] with 0 < near < far");
-      j.scan.near_mm = r[0];
-      j.scan.far_mm = r[1];
-    }
+    if (n.Has("scan")) SH_TRY(ReadScanKey(n, path, &j.scan, &j.scan_file));
+    SH_TRY(ReadWorkingRange(n, &j.scan));
     out->push_back(std::move(j));
   }
   return Status::Ok();
@@ -358,21 +368,8 @@ Result<HeadConfig> LoadHeadConfig(const std::string& path) {
   }
 
   if (!root.Has("scan")) return root.Error("scan", "is missing: a scan.yaml path or the scan keys inline");
-  SH_ASSIGN_OR_RETURN(YamlNode scan, root.Child("scan"));
-  if (scan.IsMap()) {
-    SH_ASSIGN_OR_RETURN(c.scan, ReadScanConfig(scan, path));
-  } else {
-    SH_ASSIGN_OR_RETURN(std::string scan_file, root.String("scan"));
-    c.scan_file = Resolve(path, scan_file);
-    SH_ASSIGN_OR_RETURN(c.scan, LoadScanConfig(c.scan_file));
-  }
-  if (root.Has("working_range_mm")) {
-    SH_ASSIGN_OR_RETURN(std::vector<double> r, root.Numbers("working_range_mm", 2));
-    if (!(r[0] > 0 && r[1] > r[0]))
-      return root.Error("working_range_mm", "must be [near, far] with 0 < near < far");
-    c.scan.near_mm = r[0];
-    c.scan.far_mm = r[1];
-  }
+  SH_TRY(ReadScanKey(root, path, &c.scan, &c.scan_file));
+  SH_TRY(ReadWorkingRange(root, &c.scan));
   SH_ASSIGN_OR_RETURN(c.threads, root.Integer("threads", 0));
   if (c.threads < 0 || c.threads > 64) return root.Error("threads", "must be within 0..64 (0: one per core)");
   SH_TRY(ReadService(root, &c.service));

@@ -180,6 +180,69 @@ TEST(Config, HeadConfigurationLoadsAndResolvesPaths) {
   EXPECT_TRUE(Contains(c.status().message(), "'scan' is missing")) << c.status().message();
 }
 
+TEST(Config, ServiceModbusCanAndJobKeys) {
+  const std::string dir = test::TempDir("head_service_config");
+  const std::string head = "backend: sim\nsim: {rig: r.yaml, scene: s.yaml}\ncalibration: rig-truth\nscan: {}\n";
+  auto p = test::WriteFile(dir, "ok.yaml",
+                           head +
+                               "service: {control: can, watchdog_ms: 5000, on_stop: abort, mount: flange, job: 7,"
+                               " results_dir: out}\n"
+                               "modbus: {port: 1502, max_clients: 3, wrong_unit_id: refuse, word_order: CDAB,"
+                               " allow: [10.0.0.0/8, 127.0.0.1]}\n"
+                               "can: {interface: vcan0, node_id: 5, heartbeat_ms: 50}\n"
+                               "jobs:\n  - {id: 0, name: plate}\n"
+                               "  - {id: 7, name: narrow, scan: {matcher: {window_radius: 2}},"
+                               " working_range_mm: [550, 650]}\n");
+  auto c = fw::LoadHeadConfig(p);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->service.control, "can");
+  EXPECT_EQ(c->service.watchdog_ms, 5000);
+  EXPECT_TRUE(c->service.abort_on_stop);
+  EXPECT_TRUE(c->service.flange_mounted);
+  EXPECT_EQ(c->service.results_dir, dir + "/out");
+  EXPECT_EQ(c->service.modbus_port, 1502);
+  EXPECT_TRUE(c->service.modbus_refuse_wrong_unit);
+  EXPECT_EQ(c->service.modbus_word_order, 1);
+  ASSERT_EQ(c->service.modbus_allow.size(), 2u);
+  EXPECT_EQ(c->service.modbus_allow[1], "127.0.0.1");
+  EXPECT_TRUE(c->service.can);
+  EXPECT_EQ(c->service.can_node_id, 5);
+  ASSERT_EQ(c->jobs.size(), 2u);
+  EXPECT_EQ(c->jobs[1].id, 7);
+  EXPECT_EQ(c->jobs[1].scan.matcher.window_radius, 2);
+  EXPECT_EQ(c->jobs[1].scan.near_mm, 550);
+  // Without `jobs:`: job 0 "default" with the head's scan settings.
+  p = test::WriteFile(dir, "default.yaml", head);
+  c = fw::LoadHeadConfig(p);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  ASSERT_EQ(c->jobs.size(), 1u);
+  EXPECT_EQ(c->jobs[0].name, "default");
+  EXPECT_EQ(c->service.control, "modbus");
+  EXPECT_EQ(c->service.modbus_port, 502);
+  // Each bad value named by its key.
+  const struct {
+    const char* text;
+    const char* names;
+  } bad[] = {
+      {"service: {control: plc}\n", "control"},
+      {"service: {control: can}\n", "control: can needs"},
+      {"modbus: {port: 70000}\n", "port"},
+      {"modbus: {max_clients: 0}\n", "max_clients"},
+      {"modbus: {allow: 10.0.0.1}\n", "allow"},
+      {"can: {node_id: 128}\n", "node_id"},
+      {"jobs:\n  - {id: 1}\n  - {id: 1}\n", "is used by another job"},
+      {"jobs:\n  - {id: 1}\n", "job: 0 is not among the jobs"},
+      {"jobs:\n  - {id: 0, working_range_mm: [700, 600]}\n", "working_range_mm"},
+  };
+  for (const auto& b : bad) {
+    p = test::WriteFile(dir, "bad.yaml", head + b.text);
+    c = fw::LoadHeadConfig(p);
+    ASSERT_FALSE(c.ok()) << b.text;
+    EXPECT_TRUE(Contains(c.status().message(), b.names)) << b.text << " -> " << c.status().message();
+    EXPECT_TRUE(Contains(c.status().message(), "bad.yaml")) << c.status().message();
+  }
+}
+
 TEST(Config, CaptureTimingKeys) {
   const std::string dir = test::TempDir("capture_keys");
   auto c = fw::LoadScanConfig(test::WriteFile(dir, "a.yaml", "capture: {trigger_pulse_us: 40, frame_timeout_ms: 90}\n"));
