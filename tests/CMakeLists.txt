@@ -166,7 +166,8 @@ target_sources(unit_tests PRIVATE comms/test_modbus_adu.cpp)
 add_executable(can_unit_tests comms/test_can_protocol.cpp comms/test_can_link.cpp)
 target_link_libraries(can_unit_tests PRIVATE seamhead_comms nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 target_compile_definitions(can_unit_tests PRIVATE SEAMHEAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(can_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+# SocketCan.* need a kernel with CAN: they run inside the VM (vm.can_service), which fails if they skip.
+gtest_discover_tests(can_unit_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-SocketCan.*" PROPERTIES LABELS unit)
 # The link allocates nothing after Open (its own binary: counting allocator; not under the sanitizers).
 if(NOT SEAMHEAD_SANITIZE)
   add_executable(can_alloc_tests comms/test_can_link.cpp support/alloc_counter.cpp)
@@ -194,3 +195,17 @@ if(NOT SEAMHEAD_SANITIZE AND TARGET seamhead-head)
     LABELS "system;vm" SKIP_RETURN_CODE 77 TIMEOUT 300 RESOURCE_LOCK seamhead_vm)
 endif()
 # ---- end vm.can_service -----------------------------------------------------------------------------------
+
+# ---- click-to-measure corners (algo/corner_measure) ---------------------------------------------------------
+# Synthetic corners against cv::cornerSubPix, matching along rows, triangulation, refusals: unit tests.
+target_sources(unit_tests PRIVATE algo/test_corner_measure.cpp)
+# The simulated fixture's vertices clicked and measured through the recovered calibration (the same file
+# with SEAMHEAD_CORNER_FIXTURE holds only that test).
+add_executable(corner_measure_tests algo/test_corner_measure.cpp)
+target_include_directories(corner_measure_tests PRIVATE support)
+target_link_libraries(corner_measure_tests PRIVATE seamhead_target_sim seamhead_fw_config GTest::gtest GTest::gtest_main)
+target_compile_definitions(corner_measure_tests PRIVATE ${SEAMHEAD_TEST_DEFS} SEAMHEAD_CORNER_FIXTURE)
+gtest_discover_tests(corner_measure_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system TIMEOUT 300
+  FIXTURES_REQUIRED recovered_calibration
+  ENVIRONMENT SEAMHEAD_RECOVERED_CALIB=${SEAMHEAD_RECOVERED_DIR}/calib.yaml)
+# ---- end corner_measure -------------------------------------------------------------------------------------
