@@ -35,3 +35,7 @@ add_library(seamhead_algo STATIC
   seam_lap.cpp
   seam_extract.cpp)
 target_link_libraries(seamhead_algo PUBLIC seamhead_core Eigen3::Eigen)
+
+# ---- click-to-measure corners (algo/corner_measure) ----
+target_sources(seamhead_algo PRIVATE corner_measure.cpp)
+# ---- end corner_measure ----

@@ -201,7 +201,7 @@ endif()
 target_sources(unit_tests PRIVATE algo/test_corner_measure.cpp)
 # The simulated fixture's vertices clicked and measured through the recovered calibration (the same file
 # with SEAMHEAD_CORNER_FIXTURE holds only that test).
-add_executable(corner_measure_tests algo/test_corner_measure.cpp)
+add_executable(corner_measure_tests algo/test_corner_measure.cpp support/alloc_counter.cpp)
 target_include_directories(corner_measure_tests PRIVATE support)
 target_link_libraries(corner_measure_tests PRIVATE seamhead_target_sim seamhead_fw_config GTest::gtest GTest::gtest_main)
 target_compile_definitions(corner_measure_tests PRIVATE ${SEAMHEAD_TEST_DEFS} SEAMHEAD_CORNER_FIXTURE)
