@@ -6,8 +6,10 @@
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
+#include <sys/resource.h>
 #include <sys/select.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <array>
@@ -49,6 +51,11 @@ bool ReadExactly(int fd, std::uint8_t* dst, int n, int timeout_ms) {
   return true;
 }
 
+// Lowers the calling thread's priority (Linux: nice is per thread).
+void NiceThisThread(int nice) {
+  if (nice > 0) (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), nice);
+}
+
 bool ParseNet(const std::string& text, std::uint32_t* address, std::uint32_t* mask) {
   const std::size_t slash = text.find('/');
   const std::string host = text.substr(0, slash);
@@ -77,6 +84,8 @@ Status ModbusTcpServer::Start() {
     return Status::Error(Code::kOutOfRange, "modbus.max_clients = %d not in 1..64", config_.max_clients);
   if (config_.port < 0 || config_.port > 65535)
     return Status::Error(Code::kOutOfRange, "modbus.port = %d not in 0..65535", config_.port);
+  if (config_.thread_nice < 0 || config_.thread_nice > 19)
+    return Status::Error(Code::kOutOfRange, "modbus.thread_nice = %d not in 0..19", config_.thread_nice);
   if (config_.byte_timeout_ms < 1 || config_.idle_timeout_ms < 0)
     return Status::Error(Code::kOutOfRange, "modbus: byte_timeout_ms must be >= 1 and idle_timeout_ms >= 0");
   for (const std::string& a : config_.allow) {
@@ -159,6 +168,7 @@ bool ModbusTcpServer::Allowed(std::uint32_t address) const {
 
 void ModbusTcpServer::AcceptLoop() {
   SetCurrentThreadRole(ThreadRole::kService);
+  NiceThisThread(config_.thread_nice);
   while (!stop_.load()) {
     pollfd p[2] = {{listen_fd_, POLLIN, 0}, {wake_[0], POLLIN, 0}};
     if (poll(p, 2, 1000) <= 0) continue;
@@ -204,6 +214,7 @@ void ModbusTcpServer::AcceptLoop() {
 
 void ModbusTcpServer::Serve(Slot& slot) {
   SetCurrentThreadRole(ThreadRole::kService);
+  NiceThisThread(config_.thread_nice);
   std::array<std::uint8_t, MODBUS_TCP_MAX_ADU_LENGTH + 8> buf{};
   std::array<std::uint16_t, kMaxWriteQuantity> values{};
   std::array<std::uint16_t, kMaxReadQuantity> regs{};

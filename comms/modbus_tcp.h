@@ -33,6 +33,9 @@ struct ModbusTcpConfig {
   int byte_timeout_ms = 500;     // a request whose next byte takes longer is dropped with its connection
   // Client addresses allowed to connect (IPv4 "a.b.c.d" or "a.b.c.d/n"); empty: any.
   std::vector<std::string> allow;
+  // Nice value of the server's threads (0..19): above the scan threads' so that answering clients takes
+  // CPU from the scan only when the scan leaves some.
+  int thread_nice = 5;
 };
 
 struct ModbusTcpCounters {

@@ -267,6 +267,8 @@ Status ReadService(const YamlNode& root, ServiceSettings* out) {
     if (s.modbus_idle_timeout_ms < 0) return n.Error("idle_timeout_ms", "must be >= 0 (0: never)");
     SH_ASSIGN_OR_RETURN(s.modbus_byte_timeout_ms, n.Integer("byte_timeout_ms", 500));
     if (s.modbus_byte_timeout_ms < 1 || s.modbus_byte_timeout_ms > 60000) return n.Error("byte_timeout_ms", "must be within 1..60000");
+    SH_ASSIGN_OR_RETURN(s.modbus_thread_nice, n.Integer("thread_nice", 5));
+    if (s.modbus_thread_nice < 0 || s.modbus_thread_nice > 19) return n.Error("thread_nice", "must be within 0..19");
     SH_ASSIGN_OR_RETURN(std::string order, OptionalString(n, "word_order", "ABCD"));
     if (order != "ABCD" && order != "CDAB") return n.Error("word_order", "must be ABCD or CDAB");
     s.modbus_word_order = order == "CDAB" ? 1 : 0;

@@ -60,6 +60,7 @@ struct ServiceSettings {
   int modbus_idle_timeout_ms = 60000, modbus_byte_timeout_ms = 500;
   bool modbus_refuse_wrong_unit = false;
   int modbus_word_order = 0;  // 0 ABCD, 1 CDAB
+  int modbus_thread_nice = 5;  // the server threads' nice value: scans keep the CPU first
   std::vector<std::string> modbus_allow;
   // can
   bool can = false;

@@ -314,6 +314,7 @@ int RunService(const fw::HeadConfig& config) {
     tc.idle_timeout_ms = set.modbus_idle_timeout_ms;
     tc.byte_timeout_ms = set.modbus_byte_timeout_ms;
     tc.allow = set.modbus_allow;
+    tc.thread_nice = set.modbus_thread_nice;
     modbus_tcp = std::make_unique<comms::ModbusTcpServer>(*modbus_map, tc);
     modbus_link = std::make_unique<fw::ModbusLink>(*modbus_map, modbus_tcp.get());
     (void)service.AddLink(modbus_link.get());
