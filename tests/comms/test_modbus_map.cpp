@@ -6,6 +6,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -496,16 +497,20 @@ TEST(ModbusPublish, ReaderNeverSeesATornImage) {
   for (int i = 0; i < 4; ++i) results.push_back(MakeResult(1000 + i, 30 + 7 * i));
   std::atomic<bool> done{false};
   std::atomic<int> published{0}, reads_done{0};
-  // The writer starts once the reader reads and keeps publishing until the reader has read 150 times, so
-  // the two overlap however the threads are scheduled.
+  // The writer starts once the reader reads; after each publish it waits until the reader has begun
+  // another read, so that the reader sees many results and its reads overlap the next publish however the
+  // threads are scheduled (a burst of publishes while the reader was descheduled once showed it one id).
   std::thread writer([&] {
     while (reads_done.load() == 0) std::this_thread::yield();
-    for (int i = 0; i < 150 || reads_done.load() < 150; ++i) {
+    for (int i = 0; i < 150; ++i) {
       ResultData& d = *results[i % results.size()];
       d.scan_id = static_cast<std::uint32_t>(i + 1);
       for (int k = 0; k < d.path_point_count; ++k) d.points[k].y_mm = -static_cast<float>(i + 1);
       s.Publish(d);
       published.store(i + 1);
+      const int seen = reads_done.load();
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(2);  // reader gone: go on
+      while (reads_done.load() == seen && std::chrono::steady_clock::now() < until) std::this_thread::yield();
     }
     done = true;
   });
@@ -534,7 +539,7 @@ TEST(ModbusPublish, ReaderNeverSeesATornImage) {
   writer.join();
   EXPECT_EQ(torn, 0);
   EXPECT_EQ(bad_crc, 0);
-  EXPECT_GT(distinct, 2u) << reads << " reads";
+  EXPECT_GT(distinct, 50u) << reads << " reads";
   EXPECT_GE(published.load(), 150);
 }
 
