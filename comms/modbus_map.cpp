@@ -36,7 +36,7 @@ constexpr RegisterEntry kMap[] = {
     {"status.command_source", 22, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "who holds control: 0 none, 1 Modbus, 2 digital I/O, 3 host (local operator), 4 CAN"},
     {"status.last_command_seq", 23, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "sequence number of the last accepted command"},
     {"status.last_command", 24, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "code of the last accepted command"},
-    {"status.job_id", 25, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "active job id"},
+    {"status.job_id", 25, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "id of the job the head runs (the firmware's; config.job_id is a request)"},
     {"status.word_order", 26, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "active word order: 0 ABCD, 1 CDAB"},
     {"status.config_status", 27, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "0 applied, 1 pending (staged, not committed), 2 last commit rejected"},
     {"status.config_error_address", 28, 1, RT::kU16, 1, AC::kRo, BL::kStatus, 1, 0, kNoRange, kNoRange, "", "address of the register a commit rejected, 0xFFFF none"},
@@ -500,7 +500,7 @@ void ModbusServer::EncodeStatusLocked() {
   s[6] = static_cast<std::uint16_t>(st.command_source);
   s[7] = last_seq_;
   s[8] = static_cast<std::uint16_t>(last_command_);
-  s[9] = active_.job_id;
+  s[9] = st.job_id;  // the job that runs (a committed config.job_id is a request the firmware answers)
   s[10] = static_cast<std::uint16_t>(active_.word_order);
   s[11] = static_cast<std::uint16_t>(config_status_);
   s[12] = config_error_address_;

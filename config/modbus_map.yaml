@@ -49,7 +49,7 @@ registers:
   - {name: status.last_command, address: 24, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
      description: "code of the last accepted command"}
   - {name: status.job_id, address: 25, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
-     description: "active job id"}
+     description: "id of the job the head runs (the firmware's; config.job_id is a request)"}
   - {name: status.word_order, address: 26, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
      description: "active word order: 0 ABCD, 1 CDAB"}
   - {name: status.config_status, address: 27, count: 1, type: u16, scale: 1, access: ro, block: status, repeat: 1, stride: 0, min: 0, max: 0, unit: "",
