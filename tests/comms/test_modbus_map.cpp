@@ -9,7 +9,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -94,6 +96,26 @@ TEST(ModbusMap, YamlEqualsCodeTable) {
     EXPECT_EQ(n["max"].as<double>(), e.max);
     EXPECT_EQ(n["unit"].as<std::string>(), e.unit);
     EXPECT_EQ(n["description"].as<std::string>(), e.description);
+  }
+}
+
+// docs/modbus.md lists every register with its first address and its description, as the code table.
+TEST(ModbusMap, DocumentListsEveryRegisterAsTheTable) {
+  std::ifstream f(std::string(SEAMHEAD_SOURCE_DIR) + "/docs/modbus.md");
+  ASSERT_TRUE(f.good());
+  std::stringstream text;
+  text << f.rdbuf();
+  const std::string doc = text.str();
+  for (const RegisterEntry& e : RegisterMap()) {
+    const std::string name = std::string("| `") + e.name + "` |";
+    const std::size_t at = doc.find(name);
+    ASSERT_NE(at, std::string::npos) << e.name << " is not in docs/modbus.md";
+    const std::size_t row = doc.rfind("\n| ", at) + 3;
+    const std::string address = doc.substr(row, doc.find(' ', row) - row);
+    EXPECT_EQ(address.substr(0, address.find('.')), std::to_string(e.address)) << e.name;
+    const std::size_t end = doc.find('\n', at);
+    EXPECT_NE(doc.substr(at, end - at).find(e.description), std::string::npos)
+        << e.name << ": the document's meaning differs from the table's";
   }
 }
 
