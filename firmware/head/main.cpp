@@ -8,6 +8,7 @@
 //   seamhead-head --version
 #include <signal.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -65,6 +66,20 @@ void Progress(void*, const char* stage, double ms) {
   std::fprintf(stderr, "[seamhead-head] %-12s %9.1f ms\n", stage, ms);
 }
 
+// The files of one scan in `dir`: cloud.ply, mesh.ply (mesh on), seam_<i>.csv, and result.json last,
+// written under another name and renamed, so that a reader never finds half of it.
+Status WriteResultFiles(const std::string& dir, const fw::ScanReport& report, const fw::ScanEngine& engine,
+                        const std::string& source) {
+  SH_TRY(fw::MakeDirectory(dir));
+  SH_TRY(fw::WritePly(dir + "/cloud.ply", engine.points()));
+  if (engine.config().mesh_enabled) SH_TRY(fw::WriteMeshPly(dir + "/mesh.ply", engine.pipeline().mesh()));
+  SH_TRY(fw::WriteSeamFiles(dir, engine.pipeline().seams()));
+  SH_TRY(fw::WriteJsonFile(dir + "/result.json.tmp", fw::ResultJson(report, engine, source)));
+  if (std::rename((dir + "/result.json.tmp").c_str(), (dir + "/result.json").c_str()) != 0)
+    return Status::Error(Code::kUnavailable, "%s/result.json: rename failed: %s", dir.c_str(), std::strerror(errno));
+  return Status::Ok();
+}
+
 // The common tail of every backend: one scan, its summary, the files.
 int ScanOnce(fw::ScanEngine& engine, const fw::HeadConfig& config, const std::string& out,
              const std::string& source) {
@@ -78,13 +93,7 @@ int ScanOnce(fw::ScanEngine& engine, const fw::HeadConfig& config, const std::st
   std::fprintf(stderr, "[seamhead-head] scan %u: %d frames, %d valid points, total %.1f ms\n", report.scan_id,
                report.frames, report.valid_points, report.ms.total);
   if (!out.empty()) {
-    if (Status s = fw::MakeDirectory(out); !s.ok()) return Fail(s);
-    if (Status s = fw::WritePly(out + "/cloud.ply", engine.points()); !s.ok()) return Fail(s);
-    if (engine.config().mesh_enabled)
-      if (Status s = fw::WriteMeshPly(out + "/mesh.ply", engine.pipeline().mesh()); !s.ok()) return Fail(s);
-    if (Status s = fw::WriteSeamFiles(out, engine.pipeline().seams()); !s.ok()) return Fail(s);
-    if (Status s = fw::WriteJsonFile(out + "/result.json", fw::ResultJson(report, engine, source)); !s.ok())
-      return Fail(s);
+    if (Status s = WriteResultFiles(out, report, engine, source); !s.ok()) return Fail(s);
     std::fprintf(stderr, "[seamhead-head] wrote %s/{result.json, cloud.ply}\n", out.c_str());
   }
   return 0;
@@ -232,18 +241,6 @@ comms::CommandSource ControlSource(const std::string& s) {
   return comms::CommandSource::kModbus;
 }
 
-// Diagnostic output of every scan (service.results_dir): result.json, cloud.ply, seam_<i>.csv.
-void WriteResults(const std::string& dir, const fw::ScanReport& report, const fw::ScanEngine& engine,
-                  const std::string& source) {
-  Status s = fw::MakeDirectory(dir);
-  if (s.ok()) s = fw::WritePly(dir + "/cloud.ply", engine.points());
-  if (s.ok()) s = fw::WriteSeamFiles(dir, engine.pipeline().seams());
-  if (s.ok()) s = fw::WriteJsonFile(dir + "/result.json.tmp", fw::ResultJson(report, engine, source));
-  if (s.ok() && std::rename((dir + "/result.json.tmp").c_str(), (dir + "/result.json").c_str()) != 0)
-    s = Status::Error(Code::kUnavailable, "%s/result.json: rename failed", dir.c_str());
-  if (!s.ok()) fw::Log(fw::LogPriority::kWarning, "results_dir: %s", s.message());
-}
-
 int RunService(const fw::HeadConfig& config) {
   const fw::ServiceSettings& set = config.service;
   // Signals are taken by this thread only (sigtimedwait below): block them before any thread starts.
@@ -287,7 +284,9 @@ int RunService(const fw::HeadConfig& config) {
   fw::HeadService service(*target, sc, std::move(jobs));
   if (!set.results_dir.empty())
     service.SetResultHook([dir = set.results_dir, source](const fw::ScanReport& r, const fw::ScanEngine& e) {
-      WriteResults(dir, r, e, source);
+      // Diagnostic output of every scan; a failure is a warning, the result is published anyway.
+      if (Status st = WriteResultFiles(dir, r, e, source); !st.ok())
+        fw::Log(fw::LogPriority::kWarning, "results_dir: %s", st.message());
     });
 
   // Modbus TCP.
@@ -358,7 +357,6 @@ int RunService(const fw::HeadConfig& config) {
   const std::uint64_t wd_us = fw::SystemdWatchdogUs();
   const long tick_ms = wd_us ? static_cast<long>(std::max<std::uint64_t>(wd_us / 2000, 50)) : 1000;
   bool stalled = false;
-  int rc = 0;
   for (;;) {
     timespec ts{tick_ms / 1000, (tick_ms % 1000) * 1000000};
     const int sig = sigtimedwait(&signals, nullptr, &ts);
@@ -389,7 +387,7 @@ int RunService(const fw::HeadConfig& config) {
   fw::Log(fw::LogPriority::kNotice, "stopped: %u scans completed, %u failed, %u aborted, %u faults", st.scans_completed,
           st.scans_failed, st.scans_aborted, st.fault_count);
   (void)target->engine().Stop();
-  return rc;
+  return 0;
 }
 
 }  // namespace
