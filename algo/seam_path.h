@@ -71,6 +71,17 @@ class SeamSet {
     seams_.clear();
     used_ = 0;
   }
+  // Copies `other`'s seams and path points into this set's storage (no allocation); kResourceExhausted
+  // (and an empty set) when they do not fit.
+  Status CopyFrom(const SeamSet& other) {
+    clear();
+    if (other.used_ > capacity_)
+      return Status::Error(Code::kResourceExhausted, "seam set: %d path points, room for %d", other.used_, capacity_);
+    for (const Seam& s : other.seams_) (void)seams_.push_back(s);
+    for (int i = 0; i < other.used_; ++i) points_[i] = other.points_[i];
+    used_ = other.used_;
+    return Status::Ok();
+  }
   std::span<const Seam> seams() const { return seams_; }
   std::span<const SeamPathPoint> points(const Seam& seam) const {
     return {points_.get() + seam.first, static_cast<std::size_t>(seam.count)};

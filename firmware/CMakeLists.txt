@@ -19,6 +19,9 @@ add_library(seamhead_fw_config STATIC
   config/seam_file.cpp
   head/head_config.cpp)
 target_link_libraries(seamhead_fw_config PUBLIC seamhead_fw yaml-cpp)
+# The operator page's files when the configuration names none: the source tree's (an installed head
+# configures web.www_dir).
+target_compile_definitions(seamhead_fw_config PRIVATE SEAMHEAD_WWW_DIR="${CMAKE_CURRENT_SOURCE_DIR}/web/www")
 
 # The result model's serialisation, shared by the head and the host tools.
 add_library(seamhead_result STATIC result/result_json.cpp result/ply.cpp)
@@ -41,7 +44,15 @@ add_library(seamhead_service STATIC
   service/sd_notify.cpp)
 target_link_libraries(seamhead_service PUBLIC seamhead_fw seamhead_comms seamhead_modbus_tcp)
 
+# The operator page (docs/web.md): HTTP by cpp-httplib, JPEG by libjpeg-turbo, both Debian's.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(JPEG REQUIRED)
+add_library(seamhead_web STATIC web/jpeg.cpp web/web_scan.cpp web/web_server.cpp web/web_snapshot.cpp)
+target_link_libraries(seamhead_web PUBLIC seamhead_service seamhead_result PRIVATE PkgConfig::HTTPLIB JPEG::JPEG)
+
 # The head's executable.
 add_executable(seamhead-head head/main.cpp)
-target_link_libraries(seamhead-head PRIVATE seamhead_target_sim seamhead_target_linux seamhead_result seamhead_service)
+target_link_libraries(seamhead-head PRIVATE seamhead_target_sim seamhead_target_linux seamhead_result seamhead_service
+  seamhead_web)
 target_compile_definitions(seamhead-head PRIVATE SEAMHEAD_VERSION="${PROJECT_VERSION}")

@@ -209,3 +209,27 @@ gtest_discover_tests(corner_measure_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS
   FIXTURES_REQUIRED recovered_calibration
   ENVIRONMENT SEAMHEAD_RECOVERED_CALIB=${SEAMHEAD_RECOVERED_DIR}/calib.yaml)
 # ---- end corner_measure -------------------------------------------------------------------------------------
+
+# ---- the operator page's server (firmware/web) ---------------------------------------------------------------
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+add_executable(web_tests firmware/test_web.cpp)
+target_include_directories(web_tests PRIVATE support)
+target_link_libraries(web_tests PRIVATE seamhead_web seamhead_target_sim PkgConfig::HTTPLIB GTest::gtest GTest::gtest_main)
+target_compile_definitions(web_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
+gtest_discover_tests(web_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system TIMEOUT 120)
+if(NOT SEAMHEAD_SANITIZE)
+  add_executable(web_alloc_tests firmware/test_web.cpp support/alloc_counter.cpp)
+  target_include_directories(web_alloc_tests PRIVATE support)
+  target_link_libraries(web_alloc_tests PRIVATE seamhead_web seamhead_target_sim PkgConfig::HTTPLIB GTest::gtest GTest::gtest_main)
+  target_compile_definitions(web_alloc_tests PRIVATE ${SEAMHEAD_TEST_DEFS} SEAMHEAD_ALLOC_COUNTER)
+  gtest_discover_tests(web_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system TIMEOUT 120)
+endif()
+# The page in a real browser: Debian's chromium (headless, WebGL on SwiftShader) driven through
+# chromium-driver by python3-selenium, against seamhead-head on the simulated fixture. Exit 77 (skipped,
+# with what is missing) without chromium, chromedriver or selenium.
+add_test(NAME web.browser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/web/test_browser.py
+  --head $<TARGET_FILE:seamhead-head> --config ${CMAKE_CURRENT_SOURCE_DIR}/web/head-web.yaml
+  --screenshot ${CMAKE_BINARY_DIR}/web-browser.png)
+set_tests_properties(web.browser PROPERTIES LABELS system TIMEOUT 300 SKIP_RETURN_CODE 77)
+# ---- end web ------------------------------------------------------------------------------------------------

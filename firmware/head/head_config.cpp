@@ -291,6 +291,30 @@ Status ReadService(const YamlNode& root, ServiceSettings* out) {
     SH_ASSIGN_OR_RETURN(s.can_heartbeat_ms, n.Integer("heartbeat_ms", 100));
     if (s.can_heartbeat_ms < 10 || s.can_heartbeat_ms > 10000) return n.Error("heartbeat_ms", "must be within 10..10000");
   }
+  if (root.Has("web")) {
+    SH_ASSIGN_OR_RETURN(YamlNode n, root.Child("web"));
+    SH_ASSIGN_OR_RETURN(s.web, n.Boolean("enabled", true));
+    SH_ASSIGN_OR_RETURN(s.web_bind, OptionalString(n, "bind", "0.0.0.0"));
+    SH_ASSIGN_OR_RETURN(s.web_port, n.Integer("port", 8080));
+    if (s.web_port < 0 || s.web_port > 65535) return n.Error("port", "must be within 0..65535 (0: any free port)");
+    SH_ASSIGN_OR_RETURN(s.web_token, OptionalString(n, "token", ""));
+    if (!s.web_token.empty() && s.web_token.size() < 8)
+      return n.Error("token", "must have at least 8 characters (or be empty: commands from the page off)");
+    SH_ASSIGN_OR_RETURN(s.web_www_dir, OptionalString(n, "www_dir", ""));
+    SH_ASSIGN_OR_RETURN(s.web_three_dir, OptionalString(n, "three_dir", "/usr/share/javascript/three"));
+    SH_ASSIGN_OR_RETURN(s.web_max_connections, n.Integer("max_connections", 16));
+    if (s.web_max_connections < 1 || s.web_max_connections > 256) return n.Error("max_connections", "must be within 1..256");
+    SH_ASSIGN_OR_RETURN(s.web_max_request_bytes, n.Integer("max_request_bytes", 16384));
+    if (s.web_max_request_bytes < 256 || s.web_max_request_bytes > (1 << 20))
+      return n.Error("max_request_bytes", "must be within 256..1048576");
+    SH_ASSIGN_OR_RETURN(s.web_image_scale, n.Integer("image_scale", 2));
+    if (s.web_image_scale != 1 && s.web_image_scale != 2 && s.web_image_scale != 4)
+      return n.Error("image_scale", "must be 1, 2 or 4");
+    SH_ASSIGN_OR_RETURN(s.web_cloud_step, n.Integer("cloud_step", 4));
+    if (s.web_cloud_step < 1 || s.web_cloud_step > 16) return n.Error("cloud_step", "must be within 1..16");
+    SH_ASSIGN_OR_RETURN(s.web_thread_nice, n.Integer("thread_nice", 5));
+    if (s.web_thread_nice < 0 || s.web_thread_nice > 19) return n.Error("thread_nice", "must be within 0..19");
+  }
   if (s.control == "can" && !s.can) return root.Error("service", "control: can needs a `can:` section with enabled: true");
   if (s.control == "modbus" && !s.modbus) return root.Error("service", "control: modbus needs Modbus enabled");
   *out = std::move(s);
@@ -380,6 +404,9 @@ Result<HeadConfig> LoadHeadConfig(const std::string& path) {
   for (const JobConfig& j : c.jobs) found = found || j.id == c.service.job;
   if (!found) return root.Error("service", ("job: " + std::to_string(c.service.job) + " is not among the jobs").c_str());
   if (!c.service.results_dir.empty()) c.service.results_dir = Resolve(path, c.service.results_dir);
+  // The page's files: the configured folder, or the one built in (the source tree's, or the installed).
+  c.service.web_www_dir = c.service.web_www_dir.empty() ? std::string(SEAMHEAD_WWW_DIR) : Resolve(path, c.service.web_www_dir);
+  c.service.web_three_dir = Resolve(path, c.service.web_three_dir);
   return c;
 }
 

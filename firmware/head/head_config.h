@@ -66,6 +66,14 @@ struct ServiceSettings {
   bool can = false;
   std::string can_interface = "can0";
   int can_node_id = 1, can_heartbeat_ms = 100;
+  // web: the operator page (docs/web.md); off without a `web:` section
+  bool web = false;
+  std::string web_bind = "0.0.0.0";
+  int web_port = 8080;
+  std::string web_token;  // empty: commands from the page are off
+  std::string web_www_dir, web_three_dir = "/usr/share/javascript/three";
+  int web_max_connections = 16, web_max_request_bytes = 16384, web_image_scale = 2, web_cloud_step = 4;
+  int web_thread_nice = 5;
 };
 
 struct HeadConfig {

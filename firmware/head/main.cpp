@@ -28,6 +28,7 @@
 #include "firmware/service/links.h"
 #include "firmware/service/log.h"
 #include "firmware/service/sd_notify.h"
+#include "firmware/web/web_server.h"
 
 #ifndef SEAMHEAD_VERSION
 #define SEAMHEAD_VERSION "0.0.0"
@@ -254,9 +255,12 @@ int RunService(const fw::HeadConfig& config) {
   SimScanTarget* sim_target = nullptr;
   hal::DigitalIn* scan_request = nullptr;
   std::string source;
+  int width = 0, height = 0;  // the head's images
   if (config.backend == fw::HeadConfig::Backend::kSim) {
     Result<SimFiles> files = LoadSimFiles(config);
     if (!files.ok()) return Fail(files.status());
+    width = files->calib.width;
+    height = files->calib.height;
     auto t = std::make_unique<SimScanTarget>(config.threads, std::move(files->rig), std::move(files->scene),
                                              files->calib);
     sim_target = t.get();
@@ -267,6 +271,8 @@ int RunService(const fw::HeadConfig& config) {
   } else {
     Result<StereoCalibration> calib = fw::LoadCalibration(config.calibration);
     if (!calib.ok()) return Fail(calib.status());
+    width = calib->width;
+    height = calib->height;
     auto t = std::make_unique<LinuxScanTarget>(config.threads, config.linux_devices, *calib);
     target = std::move(t);
     source = "v4l2";
@@ -333,6 +339,26 @@ int RunService(const fw::HeadConfig& config) {
             set.can_node_id, set.can_heartbeat_ms);
   }
   std::unique_ptr<fw::DigitalInputLink> line_link;
+  // The operator page.
+  std::unique_ptr<fw::WebServer> web;
+  if (set.web) {
+    fw::WebConfig wc;
+    wc.bind = set.web_bind;
+    wc.port = set.web_port;
+    wc.token = set.web_token;
+    wc.www_dir = set.web_www_dir;
+    wc.three_dir = set.web_three_dir;
+    wc.max_connections = set.web_max_connections;
+    wc.max_request_bytes = set.web_max_request_bytes;
+    wc.image_scale = set.web_image_scale;
+    wc.cloud_step = set.web_cloud_step;
+    wc.thread_nice = set.web_thread_nice;
+    wc.source = source;
+    web = std::make_unique<fw::WebServer>(
+        wc, [&service](const comms::Command& c) { return service.Submit(comms::CommandSource::kHost, c); });
+    if (Status s = web->Configure(width, height); !s.ok()) return Fail(s);
+    (void)service.AddLink(&web->link());
+  }
 
   if (Status s = service.Start(static_cast<std::uint16_t>(set.job)); !s.ok()) return Fail(s);
   if (auto* lt = dynamic_cast<LinuxScanTarget*>(target.get())) scan_request = lt->scan_request();
@@ -351,6 +377,15 @@ int RunService(const fw::HeadConfig& config) {
     fw::Log(fw::LogPriority::kNotice, "modbus: listening on %s:%d (unit id %d, at most %d clients%s)",
             set.modbus_bind.c_str(), modbus_tcp->port(), set.modbus_unit_id, set.modbus_max_clients,
             set.modbus_allow.empty() ? "" : ", allow-list");
+  }
+  if (web) {
+    if (Status s = web->Start(); !s.ok()) {
+      service.Stop();
+      if (modbus_tcp) modbus_tcp->Stop();
+      return Fail(s);
+    }
+    fw::Log(fw::LogPriority::kNotice, "web: the operator page on http://%s:%d/ (commands %s)", set.web_bind.c_str(),
+            web->port(), set.web_token.empty() ? "off: no web.token" : "with the token");
   }
   fw::NotifySystemd("READY=1\nSTATUS=ready");
 
@@ -382,6 +417,7 @@ int RunService(const fw::HeadConfig& config) {
   service.Stop();
   if (line_link) line_link->Stop();
   if (modbus_tcp) modbus_tcp->Stop();
+  if (web) web->Stop();
   if (can) can->Stop();
   const comms::HeadStatus st = service.status();
   fw::Log(fw::LogPriority::kNotice, "stopped: %u scans completed, %u failed, %u aborted, %u faults", st.scans_completed,

@@ -17,5 +17,8 @@ Status WritePly(const std::string& path, const PointBuffer& points);
 // uchar count + int32 vertex indices (the PLY "vertex_indices" list every
 // reader knows).
 Status WriteMeshPly(const std::string& path, const GridMesher& mesh);
+// The same files' bytes (the operator page serves them).
+std::string PlyBytes(const PointBuffer& points);
+std::string MeshPlyBytes(const GridMesher& mesh);
 
 }  // namespace seamhead::fw

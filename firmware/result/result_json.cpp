@@ -12,8 +12,24 @@
 
 namespace seamhead::fw {
 
-Json ResultJson(const ScanReport& r, const ScanEngine& engine, const std::string& source) {
-  const SssdConfig& m = engine.matcher_config();
+ResultInputs InputsOf(const ScanReport& report, const ScanEngine& engine) {
+  ResultInputs in;
+  in.report = &report;
+  in.disparity = engine.disparity();
+  in.Q = engine.rectification().Q;
+  in.width = engine.calibration().width;
+  in.height = engine.calibration().height;
+  in.pattern_frames = engine.plan().patterns();
+  in.min_disparity = engine.matcher_config().min_disparity;
+  in.num_disparities = engine.matcher_config().num_disparities;
+  in.primitives = engine.primitives();
+  in.seams = &engine.pipeline().seams();
+  in.fit_up = &engine.config().fit_up;
+  return in;
+}
+
+Json ResultJson(const ResultInputs& in, const std::string& source) {
+  const ScanReport& r = *in.report;
   Json j;
   j["scan_id"] = r.scan_id;
   j["source"] = source;
@@ -23,16 +39,16 @@ Json ResultJson(const ScanReport& r, const ScanEngine& engine, const std::string
                      {"seam_detect", r.ms.seam_detect}, {"seam_match", r.ms.seam_match},
                      {"seam_path", r.ms.seam_path},     {"total", r.ms.total}};
   j["valid_points"] = r.valid_points;
-  const DepthSummary depth = SummarizeDepth(engine.disparity(), engine.rectification().Q);
+  const DepthSummary depth = SummarizeDepth(in.disparity, in.Q);
   j["depth"] = {{"min_mm", depth.min_mm}, {"max_mm", depth.max_mm}, {"mean_mm", depth.mean_mm},
                 {"valid_fraction", depth.valid_fraction}};
   j["frames"] = r.frames;
-  j["pattern_frames"] = engine.plan().patterns();
+  j["pattern_frames"] = in.pattern_frames;
   j["first_sequence"] = r.first_sequence;
   j["stale_frames_dropped"] = r.stale_frames;
   j["skipped_frames"] = r.skipped_frames;
-  j["image_size"] = {engine.calibration().width, engine.calibration().height};
-  j["disparity_range_px"] = {m.min_disparity, m.min_disparity + m.num_disparities - 1};
+  j["image_size"] = {in.width, in.height};
+  j["disparity_range_px"] = {in.min_disparity, in.min_disparity + in.num_disparities - 1};
   j["match"] = {{"valid", r.match.valid},
                 {"unlit", r.match.unlit},
                 {"saturated", r.match.saturated},
@@ -48,7 +64,7 @@ Json ResultJson(const ScanReport& r, const ScanEngine& engine, const std::string
                        {"cylinders", w.cylinders},
                        {"quadrics", w.quadrics},
                        {"unfitted", w.unfitted}};
-  j["primitives"] = PrimitivesJson(engine.primitives());
+  j["primitives"] = PrimitivesJson(in.primitives);
   const SeamExtractStats& s = r.seams;
   j["seam_stats"] = {{"left_pieces", s.left.pieces},
                      {"right_pieces", s.right.pieces},
@@ -59,8 +75,8 @@ Json ResultJson(const ScanReport& r, const ScanEngine& engine, const std::string
                      {"dropped_short", s.dropped_short},
                      {"dropped_duplicate", s.dropped_duplicate},
                      {"overflow", s.overflow}};
-  j["seams"] = SeamsJson(engine.pipeline().seams());
-  if (engine.config().fit_up.taught_points > 0) j["fit_up"] = FitUpJson(r.fit_up, engine.config().fit_up);
+  j["seams"] = SeamsJson(*in.seams);
+  if (in.fit_up && in.fit_up->taught_points > 0) j["fit_up"] = FitUpJson(r.fit_up, *in.fit_up);
   j["units"] = {{"points", "mm, robot base frame"}, {"timings", "ms"}, {"angles", "degrees"}};
   return j;
 }

@@ -17,10 +17,27 @@ namespace seamhead::fw {
 
 using Json = nlohmann::ordered_json;
 
+// What result.json is made of: the scan's report and views of what the engine measured. The engine
+// fills it (below); the operator page fills it from its copy of a scan (firmware/web/web_snapshot.h).
+struct ResultInputs {
+  const ScanReport* report = nullptr;
+  ImageView<const float> disparity;
+  Eigen::Matrix4d Q = Eigen::Matrix4d::Identity();
+  int width = 0, height = 0, pattern_frames = 0;
+  int min_disparity = 0, num_disparities = 0;
+  std::span<const Primitive> primitives;
+  const SeamSet* seams = nullptr;
+  const FitUpConfig* fit_up = nullptr;  // the job's taught seam and tolerances
+};
+ResultInputs InputsOf(const ScanReport& report, const ScanEngine& engine);
+
 // scan_id, source, timings_ms, counts, image size, disparity range, match
 // statistics and units. `source` says where the frames came from
 // ("sim:<scene>", "replay:<dir>", "v4l2", ...).
-Json ResultJson(const ScanReport& report, const ScanEngine& engine, const std::string& source);
+Json ResultJson(const ResultInputs& in, const std::string& source);
+inline Json ResultJson(const ScanReport& report, const ScanEngine& engine, const std::string& source) {
+  return ResultJson(InputsOf(report, engine), source);
+}
 
 // One object per primitive (schema: docs/result.md).
 Json PrimitivesJson(std::span<const Primitive> primitives);

@@ -335,6 +335,7 @@ void HeadService::RunScan() {
   if (s.ok() && !tripped && !cancel_.load()) {
     FillResultData(report, engine, result_.get());
     if (hook_) hook_(report, engine);  // diagnostic files first: a client that sees the result finds them
+    for (ControllerLink* l : Links()) l->PublishScan(report, engine);
     for (ControllerLink* l : Links()) l->Publish(*result_);
     {
       std::lock_guard lock(mu_);

@@ -53,6 +53,13 @@ class ControllerLink {
   virtual void Answer(const comms::CommandOutcome& outcome) = 0;
   virtual void SetStatus(const comms::HeadStatus& status) = 0;
   virtual void Publish(const comms::ResultData& result) = 0;
+  // The finished scan with everything the engine measured, on the scan thread just before Publish, for
+  // a link that shows more than the result registers (the operator page). Must not allocate or block;
+  // the engine's buffers are valid only during the call.
+  virtual void PublishScan(const ScanReport& report, const ScanEngine& engine) {
+    (void)report;
+    (void)engine;
+  }
   // Adds the link's health counters to the status (CAN errors, Modbus clients).
   virtual void AddCounters(comms::HeadStatus* status) const { (void)status; }
 };
