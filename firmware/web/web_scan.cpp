@@ -94,37 +94,50 @@ Result<std::shared_ptr<WebScan>> WebScan::Build(const ScanSnapshot& s, const std
   w->mesh_enabled_ = s.mesh_enabled;
   w->mesh_config_ = s.mesh;
 
-  // The points, as the pipeline made them: from the final disparity, coloured by the uniform image.
-  w->xyz_.resize(3 * n);
-  w->gray_.resize(n);
-  w->pixel_.resize(n);
-  w->points_ = PointBuffer{w->xyz_.data(), w->gray_.data(), w->pixel_.data(), static_cast<int>(n), 0};
-  const ImageView<const float> disparity{w->disparity_.data(), s.width, s.height, s.width};
-  SH_TRY(DisparityToPoints(disparity, w->left(), s.rect.Q, s.robot_from_rect, &w->points_));
-  w->grid_.resize(3 * n);
-  SH_TRY(ScatterToGrid(w->points_, s.width, s.height, w->grid_.data()));
-
-  FitUpConfig fit_up;
-  fit_up.taught_points = s.taught_points;
-  fit_up.taught_file = s.taught_file.data();
-  fit_up.min_gap_mm = s.min_gap_mm;
-  fit_up.max_gap_mm = s.max_gap_mm;
-  fit_up.max_mismatch_mm = s.max_mismatch_mm;
-  fit_up.max_deviation_mm = s.max_deviation_mm;
-  ResultInputs in;
-  in.report = &w->report_;
-  in.disparity = disparity;
-  in.Q = s.rect.Q;
-  in.width = s.width;
-  in.height = s.height;
-  in.pattern_frames = s.pattern_frames;
-  in.min_disparity = s.min_disparity;
-  in.num_disparities = s.num_disparities;
-  in.primitives = w->primitives_;
-  in.seams = &w->seams_;
-  in.fit_up = &fit_up;
-  w->result_json_ = ResultJson(in, source).dump(2) + "\n";
+  w->source_ = source;
+  w->fit_up_.taught_points = s.taught_points;
+  w->fit_up_.taught_file = s.taught_file.data();
+  w->fit_up_.min_gap_mm = s.min_gap_mm;
+  w->fit_up_.max_gap_mm = s.max_gap_mm;
+  w->fit_up_.max_mismatch_mm = s.max_mismatch_mm;
+  w->fit_up_.max_deviation_mm = s.max_deviation_mm;
+  w->pattern_frames_ = s.pattern_frames;
   return w;
+}
+
+Status WebScan::EnsurePointsLocked() const {
+  if (have_points_) return Status::Ok();
+  // The points, as the pipeline made them: from the final disparity, coloured by the uniform image.
+  const std::size_t n = static_cast<std::size_t>(width_) * height_;
+  xyz_.resize(3 * n);
+  gray_.resize(n);
+  pixel_.resize(n);
+  points_ = PointBuffer{xyz_.data(), gray_.data(), pixel_.data(), static_cast<int>(n), 0};
+  const ImageView<const float> disparity{disparity_.data(), width_, height_, width_};
+  SH_TRY(DisparityToPoints(disparity, left(), rect_.Q, robot_from_rect_, &points_));
+  grid_.resize(3 * n);
+  SH_TRY(ScatterToGrid(points_, width_, height_, grid_.data()));
+  have_points_ = true;
+  return Status::Ok();
+}
+
+Bytes WebScan::ResultJsonBytes() const {
+  Result<Bytes> b = Cached("result.json", [&]() -> Result<std::string> {
+    ResultInputs in;
+    in.report = &report_;
+    in.disparity = ImageView<const float>{disparity_.data(), width_, height_, width_};
+    in.Q = rect_.Q;
+    in.width = width_;
+    in.height = height_;
+    in.pattern_frames = pattern_frames_;
+    in.min_disparity = min_disparity_;
+    in.num_disparities = num_disparities_;
+    in.primitives = primitives_;
+    in.seams = &seams_;
+    in.fit_up = &fit_up_;
+    return ResultJson(in, source_).dump(2) + "\n";
+  });
+  return *b;  // cannot fail
 }
 
 std::optional<Eigen::Vector2d> WebScan::ProjectLeft(const Eigen::Vector3d& robot_mm) const {
@@ -280,6 +293,7 @@ void Put32(std::string* out, std::uint32_t v) {
 Bytes WebScan::CloudBin(int step) const {
   step = std::clamp(step, 1, 16);
   Result<Bytes> b = Cached("cloud/" + std::to_string(step), [&]() -> Result<std::string> {
+    SH_TRY(EnsurePointsLocked());
     std::vector<int> keep;
     for (int i = 0; i < points_.count; ++i) {
       const int px = points_.pixel[i];
@@ -293,13 +307,14 @@ Bytes WebScan::CloudBin(int step) const {
     while (out.size() % 4) out.push_back('\0');
     return out;
   });
-  return *b;  // cannot fail
+  return b.ok() ? *b : std::make_shared<const std::string>("SHC1\0\0\0\0", 8);  // no points: an empty cloud
 }
 
 Result<std::shared_ptr<GridMesher>> WebScan::Mesh(int step) const {
   // Called with mu_ held (from Cached).
   if (!mesh_enabled_) return Status::Error(Code::kNotFound, "scan %u: the mesh is off in this job", scan_id());
   if (auto it = meshes_.find(step); it != meshes_.end()) return it->second;
+  SH_TRY(EnsurePointsLocked());
   auto m = std::make_shared<GridMesher>();
   SH_TRY(m->Configure(width_, height_));
   MeshConfig c = mesh_config_;
@@ -324,8 +339,11 @@ Result<Bytes> WebScan::MeshBin(int step) const {
 }
 
 Bytes WebScan::CloudPly() const {
-  Result<Bytes> b = Cached("cloud.ply", [&]() -> Result<std::string> { return PlyBytes(points_); });
-  return *b;
+  Result<Bytes> b = Cached("cloud.ply", [&]() -> Result<std::string> {
+    SH_TRY(EnsurePointsLocked());
+    return PlyBytes(points_);
+  });
+  return b.ok() ? *b : std::make_shared<const std::string>(PlyBytes(PointBuffer{}));
 }
 
 Result<Bytes> WebScan::MeshPly() const {

@@ -1,8 +1,9 @@
 // One scan as the operator page serves it. Built from a snapshot on the page's threads (allocates):
 // the points and the mesh are recomputed from the snapshot's disparity with the pipeline's own code
 // (DisparityToPoints, ScatterToGrid, GridMesher), so cloud.ply and mesh.ply are byte for byte the
-// files `seamhead-head --out` writes. Immutable after Build() except for caches of encoded answers,
-// which are made on first request and shared by all clients.
+// files `seamhead-head --out` writes. Build() only copies; the points, the meshes, result.json and
+// the encoded images are made on first request and cached for every client (a page that only
+// watches the images costs no triangulation).
 #pragma once
 
 #include <Eigen/Core>
@@ -54,8 +55,8 @@ class WebScan {
   std::optional<Eigen::Vector2d> ProjectLeft(const Eigen::Vector3d& robot_mm) const;
   std::optional<Eigen::Vector2d> ProjectRight(const Eigen::Vector3d& robot_mm) const;
 
-  // result.json (docs/result.md), the same document the head writes.
-  const std::string& result_json() const { return result_json_; }
+  // result.json (docs/result.md), the same document the head writes (made on first use).
+  Bytes ResultJsonBytes() const;
   int seam_count() const { return static_cast<int>(seams_.seams().size()); }
   // JPEG of an image at 1/scale (1, 2, 4), outlines of the model and the seams drawn over when
   // `overlay` (left and right).
@@ -63,7 +64,7 @@ class WebScan {
   // Binary cloud / mesh for the browser, every `step`-th pixel (docs/web.md).
   Bytes CloudBin(int step) const;
   Result<Bytes> MeshBin(int step) const;
-  // Full-resolution files.
+  // Full-resolution files (cloud.ply: empty when the points cannot be made).
   Bytes CloudPly() const;
   Result<Bytes> MeshPly() const;
 
@@ -72,6 +73,7 @@ class WebScan {
   Result<Bytes> Cached(const std::string& key, const std::function<Result<std::string>()>& make) const;
   Result<std::shared_ptr<GridMesher>> Mesh(int step) const;
   std::vector<std::uint8_t> Overlay(Image2D image, int scale) const;
+  Status EnsurePointsLocked() const;  // the points and their grid, made on first use (mu_ held)
 
   ScanReport report_;
   int width_ = 0, height_ = 0;
@@ -83,18 +85,21 @@ class WebScan {
   Rectification rect_;
   Eigen::Matrix4d robot_from_rect_ = Eigen::Matrix4d::Identity();
   Eigen::Matrix4d rect_from_robot_ = Eigen::Matrix4d::Identity();
-  int min_disparity_ = 0, num_disparities_ = 0;
+  int min_disparity_ = 0, num_disparities_ = 0, pattern_frames_ = 0;
   bool mesh_enabled_ = false;
   MeshConfig mesh_config_;
-  // Points: the pipeline's PointBuffer rebuilt.
-  std::vector<float> xyz_;
-  std::vector<std::uint8_t> gray_;
-  std::vector<std::int32_t> pixel_;
-  PointBuffer points_;
-  std::vector<float> grid_;
-  std::string result_json_;
+  std::string source_;
+  FitUpConfig fit_up_;  // what result.json reports of the job's fit-up check
 
-  mutable std::mutex mu_;  // the caches
+  mutable std::mutex mu_;  // the caches and the points
+  // Points: the pipeline's PointBuffer rebuilt (on first use: a page that only watches the images
+  // costs no triangulation).
+  mutable std::vector<float> xyz_;
+  mutable std::vector<std::uint8_t> gray_;
+  mutable std::vector<std::int32_t> pixel_;
+  mutable PointBuffer points_;
+  mutable std::vector<float> grid_;
+  mutable bool have_points_ = false;
   mutable std::map<std::string, Bytes> cache_;
   mutable std::map<int, std::shared_ptr<GridMesher>> meshes_;
 };

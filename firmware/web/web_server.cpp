@@ -416,7 +416,7 @@ struct WebServer::Impl final : ControllerLink {
     });
     http.Get("/api/status", [this](const httplib::Request&, httplib::Response& res) { SendJson(res, 200, StatusJson()); });
     http.Get("/api/result.json", [this](const httplib::Request&, httplib::Response& res) {
-      if (auto w = NeedScan(res)) res.set_content(w->result_json(), "application/json");
+      if (auto w = NeedScan(res)) SendBytes(res, w->ResultJsonBytes(), "application/json");
     });
     http.Get(R"(/api/image/(left|right|disparity)\.jpg)", [this](const httplib::Request& req, httplib::Response& res) {
       auto w = NeedScan(res);

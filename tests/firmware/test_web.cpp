@@ -122,7 +122,7 @@ TEST(WebScan, RebuildsTheHeadsFilesByteForByteFromTheSnapshot) {
   Result<Bytes> mesh = web.MeshPly();
   ASSERT_TRUE(mesh.ok()) << mesh.status().message();
   EXPECT_TRUE(**mesh == MeshPlyBytes(e.pipeline().mesh())) << "mesh.ply differs from the pipeline's";
-  EXPECT_EQ(web.result_json(), ResultJson(s.report, e, "sim:test").dump(2) + "\n");
+  EXPECT_EQ(*web.ResultJsonBytes(), ResultJson(s.report, e, "sim:test").dump(2) + "\n");
   EXPECT_GT(web.primitives().size(), 0u);
 
   // Decimated cloud: every 4th pixel of the points, in the documented layout.
