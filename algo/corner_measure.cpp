@@ -34,6 +34,188 @@ bool Finite(double v) {
   return std::isfinite(v);
 }
 
+bool InImage(Gray8 im, const Eigen::Vector2d& p) {
+  return p.x() >= 0 && p.y() >= 0 && p.x() <= im.width - 1 && p.y() <= im.height - 1;
+}
+
+// Edge lines (step 2b).
+constexpr int kRingAngles = 120;       // 3 degree steps on the circles around the corner
+constexpr int kRingBaseline = 5;       // step = ring[k + 5] - ring[k - 5]: across +-15 degrees
+constexpr int kTrackHalf = 3;          // edge-point search +-3 px around the tracked edge
+constexpr int kMaxEdgePoints = 100;    // edge_length_px <= 96
+constexpr double kTipClearance = 3.0;  // px: edge points start this far from the corner (blurred tip)
+
+struct EdgePoint {
+  double t, s, g;  // major, minor coordinate from the corner (px), polarity-signed gradient (DN/px)
+};
+
+// Pixel value at major coordinate M, minor m (axis 0: x major, so (x, y) = (M, m); axis 1: (m, M)).
+inline int Pixel(Gray8 im, int axis, int M, int m) {
+  return axis == 0 ? im.row(m)[M] : im.row(M)[m];
+}
+
+// The polarity-signed central-difference gradient's maximum along the minor axis at major coordinate M,
+// from the pixels mc - h - 1 .. mc + h + 1 themselves (no interpolation), interior to [mc - h, mc + h],
+// Gaussian (log-parabola) peak interpolation: the edge's minor coordinate (px) and the peak's height
+// (DN/px). false when the pixels leave the image or the maximum lies at the window's end.
+bool AxisPeak(Gray8 im, int axis, int M, int mc, double polarity, int h, double* m, double* height) {
+  const int major_size = axis == 0 ? im.width : im.height, minor_size = axis == 0 ? im.height : im.width;
+  if (M < 0 || M >= major_size || mc - h - 1 < 0 || mc + h + 1 >= minor_size) return false;
+  std::array<double, 2 * kTrackHalf + 1> g;
+  int best = 0;
+  for (int j = 0; j <= 2 * h; ++j) {
+    const int q = mc - h + j;
+    g[j] = polarity * 0.5 * (Pixel(im, axis, M, q + 1) - Pixel(im, axis, M, q - 1));
+    if (g[j] > g[best]) best = j;
+  }
+  if (best == 0 || best == 2 * h || !(g[best] > 0)) return false;
+  const double gm = g[best - 1], g0 = g[best], gp = g[best + 1];
+  double sub = 0;
+  if (gm > 0 && gp > 0) {
+    const double lm = std::log(gm), l0 = std::log(g0), lp = std::log(gp);
+    const double den = lm - 2 * l0 + lp;
+    if (den < 0) sub = 0.5 * (lm - lp) / den;
+  } else {
+    const double den = gm - 2 * g0 + gp;
+    if (den < 0) sub = 0.5 * (gm - gp) / den;
+  }
+  *m = mc - h + best + std::clamp(sub, -0.5, 0.5);
+  *height = g0;
+  return true;
+}
+
+struct LineFit {
+  double a = 0, b = 0;                            // s = a + b t
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();  // of (a, b)
+  int inliers = 0;
+};
+
+// s = a + b t through the points, weighted by g² (the points' variance ~ noise² / g²), Tukey's biweight
+// (c = 4.685 robust sigmas, IRLS); the covariance from the weighted residuals.
+bool FitEdgeLine(const EdgePoint* p, int n, LineFit* out) {
+  if (n < 5) return false;
+  std::array<double, kMaxEdgePoints> w, r;
+  for (int i = 0; i < n; ++i) w[i] = p[i].g * p[i].g;
+  double a = 0, b = 0;
+  Eigen::Matrix2d N;
+  for (int iter = 0; iter < 6; ++iter) {
+    N.setZero();
+    Eigen::Vector2d rhs = Eigen::Vector2d::Zero();
+    for (int i = 0; i < n; ++i) {
+      N(0, 0) += w[i];
+      N(0, 1) += w[i] * p[i].t;
+      N(1, 1) += w[i] * p[i].t * p[i].t;
+      rhs(0) += w[i] * p[i].s;
+      rhs(1) += w[i] * p[i].t * p[i].s;
+    }
+    N(1, 0) = N(0, 1);
+    const double det = N.determinant();
+    if (!(det > 1e-12 * N(0, 0) * N(1, 1))) return false;
+    const Eigen::Vector2d ab = N.inverse() * rhs;
+    a = ab(0);
+    b = ab(1);
+    std::array<double, kMaxEdgePoints> sorted;
+    for (int i = 0; i < n; ++i) {
+      r[i] = p[i].s - (a + b * p[i].t);
+      sorted[i] = std::abs(r[i]);
+    }
+    std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.begin() + n);
+    const double scale = std::max(1.4826 * sorted[n / 2], 0.02);
+    const double c = 4.685 * scale;
+    for (int i = 0; i < n; ++i) {
+      const double u = r[i] / c;
+      w[i] = std::abs(u) < 1 ? p[i].g * p[i].g * (1 - u * u) * (1 - u * u) : 0;
+    }
+  }
+  // The final weights' normal equations and residual variance (weights ~ 1 / variance up to k).
+  N.setZero();
+  double chi2 = 0, gsum = 0;
+  int m = 0;
+  for (int i = 0; i < n; ++i) {
+    r[i] = p[i].s - (a + b * p[i].t);
+    if (w[i] <= 0) continue;
+    ++m;
+    N(0, 0) += w[i];
+    N(0, 1) += w[i] * p[i].t;
+    N(1, 1) += w[i] * p[i].t * p[i].t;
+    chi2 += w[i] * r[i] * r[i];
+    gsum += p[i].g * p[i].g;
+  }
+  N(1, 0) = N(0, 1);
+  if (m < 5 || !(N.determinant() > 1e-12 * N(0, 0) * N(1, 1))) return false;
+  // k: the variance of a point of unit gradient²; at least (0.01 px)² per point of mean gradient².
+  const double k = std::max(chi2 / (m - 2), 1e-4 * gsum / m);
+  // Residuals correlated along the edge (aliasing, shading, noise through the blur) count as fewer points:
+  // n_eff = n (1 - rho) / (1 + rho) by their lag-1 autocorrelation rho.
+  double c0 = 0, c1 = 0;
+  int prev = -1;
+  for (int i = 0; i < n; ++i) {
+    if (w[i] <= 0) continue;
+    c0 += r[i] * r[i];
+    if (prev >= 0) c1 += r[i] * r[prev];
+    prev = i;
+  }
+  const double rho = c0 > 0 ? std::clamp(c1 / c0, 0.0, 0.9) : 0.0;
+  out->a = a;
+  out->b = b;
+  out->cov = k * (1 + rho) / (1 - rho) * N.inverse();
+  out->inliers = m;
+  return true;
+}
+
+// A straight edge leaving the corner p0 along u, in the axis frame nearer to it: minor - m0 = a + b (major
+// - M0), (M0, m0) = p0 on the (axis 0: x, axis 1: y) major axis, one edge point per pixel column (or row)
+// at a distance t_min .. t_max along u, tracked from the corner outward.
+struct AxisLine {
+  int axis = 0;
+  LineFit fit;
+  double span = 0;  // major-axis extent of the points, px
+};
+
+bool TraceEdge(Gray8 im, const Eigen::Vector2d& p0, const Eigen::Vector2d& u, double polarity, double t_min,
+               double t_max, double min_g, AxisLine* out) {
+  const int axis = std::abs(u.x()) >= std::abs(u.y()) ? 0 : 1;
+  const double ua = u[axis], slope = u[1 - axis] / ua;
+  const int dir = ua > 0 ? 1 : -1;
+  // The step across the edge (+90 degrees from u) seen along +minor: n = (-u.y, u.x).
+  const double pol = (axis == 0 ? dir : -dir) * polarity;
+  const double M0 = p0[axis], m0 = p0[1 - axis];
+  const double d0 = t_min * std::abs(ua), d1 = t_max * std::abs(ua);
+  const int first = dir > 0 ? static_cast<int>(std::ceil(M0 + d0)) : static_cast<int>(std::floor(M0 - d0));
+  std::array<EdgePoint, kMaxEdgePoints> pts;
+  int n = 0;
+  double m_last = m0 + slope * (first - M0), g_ref = 0;
+  int M_last = first;
+  for (int M = first; std::abs(M - M0) <= d1 && n < kMaxEdgePoints; M += dir) {
+    // Along the ray until the edge is acquired (the start may be off by a px), then tracked.
+    const double pred = n < 3 ? m0 + slope * (M - M0) : m_last + slope * (M - M_last);
+    double m = 0, g = 0;
+    if (!AxisPeak(im, axis, M, static_cast<int>(std::lround(pred)), pol, kTrackHalf, &m, &g)) break;
+    if (std::abs(m - pred) > (n < 3 ? kTrackHalf - 0.5 : 1.0)) break;  // another structure
+    if (g < min_g || (n >= 3 && g < 0.35 * g_ref)) break;              // the edge ends
+    if (n < 3) g_ref = std::max(g_ref, g);
+    pts[n++] = {M - M0, m - m0, g};
+    m_last = m;
+    M_last = M;
+  }
+  if (n < 5 || !FitEdgeLine(pts.data(), n, &out->fit)) return false;
+  out->axis = axis;
+  out->span = std::abs(pts[n - 1].t - pts[0].t);
+  return true;
+}
+
+// The sampling-phase error left in a line of slope b (minor px per major px) fitted over `span` columns:
+// the edge crosses the columns at q phases when b is near p/q, which drift apart by span |q b - p|; the
+// error sigma / q, averaged over the drift's cycles. The worst over q = 1 .. 4.
+double PhaseSigma(double sigma, double b, double span) {
+  double worst = 0;
+  for (int q = 1; q <= 4; ++q) {
+    const double drift = std::abs(q * b - std::round(q * b));
+    worst = std::max(worst, sigma / q / (1 + span * drift));
+  }
+  return worst;
+}
+
 }  // namespace
 
 double Corner::sigma_px() const {
@@ -79,6 +261,22 @@ Status ValidateCornerConfig(const CornerConfig& c) {
     return Status::Error(Code::kOutOfRange, "corner: quality_level %g outside [0, 1)", c.quality_level);
   if (c.max_candidates < 1 || c.max_candidates > 1 << 20)
     return Status::Error(Code::kOutOfRange, "corner: max_candidates %d outside [1, 2^20]", c.max_candidates);
+  if (c.edge_length_px < 8 || c.edge_length_px > kMaxEdgePoints - 4)
+    return Status::Error(Code::kOutOfRange, "corner: edge_length_px %d outside [8, %d]", c.edge_length_px,
+                         kMaxEdgePoints - 4);
+  if (!(c.min_edge_contrast_dn > 0))
+    return Status::Error(Code::kOutOfRange, "corner: min_edge_contrast_dn %g must be > 0",
+                         c.min_edge_contrast_dn);
+  if (!(c.min_edge_angle_deg > 0 && c.min_edge_angle_deg < 90))
+    return Status::Error(Code::kOutOfRange, "corner: min_edge_angle_deg %g outside (0, 90)",
+                         c.min_edge_angle_deg);
+  if (!(c.edge_phase_sigma_px >= 0 && c.edge_phase_sigma_px <= 1))
+    return Status::Error(Code::kOutOfRange, "corner: edge_phase_sigma_px %g outside [0, 1]",
+                         c.edge_phase_sigma_px);
+  if (!(c.row_sigma_px > 0 && c.row_sigma_px <= 10))
+    return Status::Error(Code::kOutOfRange, "corner: row_sigma_px %g outside (0, 10]", c.row_sigma_px);
+  if (!(c.max_edge_shift_px > 0))
+    return Status::Error(Code::kOutOfRange, "corner: max_edge_shift_px %g must be > 0", c.max_edge_shift_px);
   if (c.max_attempts < 1)
     return Status::Error(Code::kOutOfRange, "corner: max_attempts %d, need at least 1", c.max_attempts);
   return Status::Ok();
@@ -213,7 +411,7 @@ Result<Corner> CornerMeasurer::RefineCorner(Gray8 image, const Eigen::Vector2d& 
                          "corner: no corner within %d px of (%.1f, %.1f): strongest response %.2f (DN/px)^2 "
                          "below %.2f",
                          search_radius, click.x(), click.y(), std::max(0.f, best), config_.min_eigenvalue);
-  Result<Corner> c = RefineAt(image, Eigen::Vector2d(bx, by));
+  Result<Corner> c = Refine(image, Eigen::Vector2d(bx, by));
   if (!c.ok()) return c.status().WithContext("click (%.1f, %.1f): ", click.x(), click.y());
   c->response = best;
   return c;
@@ -335,6 +533,173 @@ Result<Corner> CornerMeasurer::RefineAt(Gray8 image, const Eigen::Vector2d& star
   const double floor2 = config_.min_sigma_px * config_.min_sigma_px;
   out.covariance_px2(0, 0) += floor2;
   out.covariance_px2(1, 1) += floor2;
+  out.forstner_px = out.position_px;
+  out.forstner_covariance_px2 = out.covariance_px2;
+  return out;
+}
+
+Result<Corner> CornerMeasurer::Refine(Gray8 image, const Eigen::Vector2d& start) const {
+  SH_ASSIGN_OR_RETURN(Corner c, RefineAt(image, start));
+  if (config_.refinement != CornerConfig::Refinement::kEdgeLines) return c;
+  Result<Corner> e = RefineByEdges(image, c);
+  return e.ok() ? *e : c;
+}
+
+Result<Corner> CornerMeasurer::RefineByEdges(Gray8 image, const Corner& forstner) const {
+  SH_TRY(CheckImage(image, "the"));
+  const Eigen::Vector2d p0 = forstner.forstner_px;
+  if (!Finite(p0.x()) || !Finite(p0.y()))
+    return Status::Error(Code::kInvalidArgument, "corner: non-finite start for the edge lines");
+  // The edges leaving the corner: steps of the mean intensity over radii 4-7 px along the circles.
+  std::array<double, kRingAngles> ring, step;
+  for (int k = 0; k < kRingAngles; ++k) {
+    const double phi = 2 * M_PI * k / kRingAngles;
+    const Eigen::Vector2d dir(std::cos(phi), std::sin(phi));
+    double sum = 0;
+    for (int r = 4; r <= 7; ++r) {
+      const Eigen::Vector2d q = p0 + r * dir;
+      if (!InImage(image, q))
+        return Status::Error(Code::kOutOfRange, "corner: (%.1f, %.1f) too near the border for the edges",
+                             p0.x(), p0.y());
+      sum += Bilinear(image, q.x(), q.y());
+    }
+    ring[k] = 0.25 * sum;
+  }
+  double strongest = 0;
+  for (int k = 0; k < kRingAngles; ++k) {
+    step[k] = ring[(k + kRingBaseline) % kRingAngles] - ring[(k + kRingAngles - kRingBaseline) % kRingAngles];
+    strongest = std::max(strongest, std::abs(step[k]));
+  }
+  const double threshold = std::max(config_.min_edge_contrast_dn, 0.2 * strongest);
+  struct Ray {
+    double angle, step;
+  };
+  std::array<Ray, kMaxCornerEdges> rays;
+  int num_rays = 0;
+  for (int k = 0; k < kRingAngles; ++k) {
+    const double v = std::abs(step[k]);
+    if (v < threshold) continue;
+    bool peak = true;  // the largest |step| of its sign within the baseline (ties: the first)
+    for (int j = 1; j <= kRingBaseline && peak; ++j) {
+      const double before = step[(k + kRingAngles - j) % kRingAngles] * (step[k] > 0 ? 1 : -1);
+      const double after = step[(k + j) % kRingAngles] * (step[k] > 0 ? 1 : -1);
+      peak = before < v && after <= v;
+    }
+    if (!peak) continue;
+    const double sm = std::abs(step[(k + kRingAngles - 1) % kRingAngles]),
+                 sp = std::abs(step[(k + 1) % kRingAngles]);
+    const double den = sm - 2 * v + sp;
+    const double sub = den < 0 ? std::clamp(0.5 * (sm - sp) / den, -0.5, 0.5) : 0.0;
+    const Ray ray{2 * M_PI * (k + sub) / kRingAngles, step[k]};
+    if (num_rays < kMaxCornerEdges) {
+      rays[num_rays++] = ray;
+      continue;
+    }
+    int weakest = 0;  // more than fit: the weakest gives way
+    for (int j = 1; j < num_rays; ++j)
+      if (std::abs(rays[j].step) < std::abs(rays[weakest].step)) weakest = j;
+    if (std::abs(ray.step) > std::abs(rays[weakest].step)) rays[weakest] = ray;
+  }
+  if (num_rays < 2)
+    return Status::Error(Code::kNotFound, "corner: (%.2f, %.2f): %d edge(s) around it, need two", p0.x(),
+                         p0.y(), num_rays);
+
+  // Each edge: subpixel points tracked out along the ray, one per pixel column (row), a robust line.
+  Corner out = forstner;
+  out.num_edges = 0;
+  const double t_max = config_.edge_length_px;
+  const double min_g = 0.2 * config_.min_edge_contrast_dn;
+  struct Line {
+    Eigen::Vector2d normal, direction;  // unit; normal . (q - p0) = offset on the line
+    double offset;
+    AxisLine fit;
+    double contrast, phase_var;
+  };
+  std::array<Line, kMaxCornerEdges> lines;
+  int num_lines = 0;
+  for (int k = 0; k < num_rays; ++k) {
+    const Eigen::Vector2d u(std::cos(rays[k].angle), std::sin(rays[k].angle));
+    // Clear of the corner's tip and of every other edge within 90 degrees (its line crosses the window).
+    double t_min = kTipClearance;
+    for (int j = 0; j < num_rays; ++j) {
+      if (j == k) continue;
+      const double delta = std::abs(std::remainder(rays[j].angle - rays[k].angle, 2 * M_PI));
+      if (delta < M_PI / 2)
+        t_min = std::max(t_min, (kTrackHalf + 1 + kTipClearance) / std::tan(std::max(delta, 0.05)));
+    }
+    if (t_min > t_max - 6) continue;
+    Line line;
+    if (!TraceEdge(image, p0, u, rays[k].step > 0 ? 1 : -1, t_min, t_max, min_g, &line.fit)) continue;
+    const double b = line.fit.fit.b, scale = std::sqrt(1 + b * b);
+    const int dir = u[line.fit.axis] > 0 ? 1 : -1;
+    if (line.fit.axis == 0) {
+      line.normal = Eigen::Vector2d(-b, 1) / scale;
+      line.direction = Eigen::Vector2d(dir, dir * b) / scale;
+    } else {
+      line.normal = Eigen::Vector2d(1, -b) / scale;
+      line.direction = Eigen::Vector2d(dir * b, dir) / scale;
+    }
+    line.offset = line.fit.fit.a / scale;
+    const double phase = PhaseSigma(config_.edge_phase_sigma_px, b, line.fit.span);
+    line.phase_var = phase * phase;
+    line.contrast = rays[k].step;
+    lines[num_lines++] = line;
+  }
+  if (num_lines < 2)
+    return Status::Error(Code::kNotFound, "corner: (%.2f, %.2f): %d straight edge(s) of %d, need two", p0.x(),
+                         p0.y(), num_lines, num_rays);
+
+  // Their weighted least-squares intersection; each line's offset variance where it passes the corner.
+  const double min_sin = std::sin(config_.min_edge_angle_deg * M_PI / 180);
+  bool spread = false;
+  for (int i = 0; i < num_lines; ++i)
+    for (int j = 0; j < i && !spread; ++j)
+      spread = std::abs(lines[i].normal.x() * lines[j].normal.y() -
+                        lines[i].normal.y() * lines[j].normal.x()) >= min_sin;
+  if (!spread)
+    return Status::Error(Code::kNotFound,
+                         "corner: (%.2f, %.2f): the edges' lines are within %.0f degrees of each other",
+                         p0.x(), p0.y(), config_.min_edge_angle_deg);
+  Eigen::Matrix2d A;
+  std::array<double, kMaxCornerEdges> var;
+  Eigen::Vector2d rel = Eigen::Vector2d::Zero();  // the intersection - p0
+  for (int pass = 0; pass < 2; ++pass) {          // the second with the variances where the lines meet
+    A.setZero();
+    Eigen::Vector2d rhs = Eigen::Vector2d::Zero();
+    for (int i = 0; i < num_lines; ++i) {
+      const Line& l = lines[i];
+      const double t = rel[l.fit.axis];
+      const Eigen::Matrix2d& c = l.fit.fit.cov;
+      const double b = l.fit.fit.b;
+      var[i] = (c(0, 0) + 2 * t * c(0, 1) + t * t * c(1, 1)) / (1 + b * b) + l.phase_var;
+      A += l.normal * l.normal.transpose() / var[i];
+      rhs += l.normal * l.offset / var[i];
+    }
+    rel = A.inverse() * rhs;
+  }
+  const Eigen::Vector2d x = p0 + rel;
+  if (!x.allFinite() || (x - p0).norm() > config_.max_edge_shift_px)
+    return Status::Error(
+        Code::kNotFound,
+        "corner: (%.2f, %.2f): the edges meet %.2f px away from Förstner's estimate (max %.2f)", p0.x(),
+        p0.y(), (x - p0).norm(), config_.max_edge_shift_px);
+  out.method = Corner::Method::kEdgeLines;
+  out.position_px = x;
+  out.covariance_px2 = A.inverse();
+  const double floor2 = config_.min_sigma_px * config_.min_sigma_px;
+  out.covariance_px2(0, 0) += floor2;
+  out.covariance_px2(1, 1) += floor2;
+  out.num_edges = num_lines;
+  for (int i = 0; i < num_lines; ++i) {
+    CornerEdge& e = out.edges[i];
+    const Line& l = lines[i];
+    e.direction = l.direction;
+    e.residual_px = l.normal.dot(rel) - l.offset;
+    e.point_px = x - l.normal * e.residual_px;
+    e.sigma_px = std::sqrt(var[i]);
+    e.contrast_dn = l.contrast;
+    e.points = l.fit.fit.inliers;
+  }
   return out;
 }
 
@@ -403,33 +768,44 @@ Result<StereoCorner> CornerMeasurer::MatchAlongEpipolar(Gray8 left, Gray8 right,
   SH_TRY(CheckImage(right, "right"));
   if (!Finite(min_d) || !Finite(max_d) || max_d < min_d || max_d - min_d > width_)
     return Status::Error(Code::kOutOfRange, "corner: disparity range [%g, %g] px invalid", min_d, max_d);
-  const double xl = lc.position_px.x(), yl = lc.position_px.y();
+  const double xc = lc.position_px.x(), yc = lc.position_px.y();
   StereoCorner out;
   out.left = lc;
-  if (!SamplePatch(left, xl, yl, patch_[0].get()))
+  if (!SamplePatch(left, xc, yc, patch_[0].get()))
     return Status::Error(Code::kOutOfRange,
-                         "corner: (%.1f, %.1f): the %d px patch leaves the left image or is flat", xl, yl,
+                         "corner: (%.1f, %.1f): the %d px patch leaves the left image or is flat", xc, yc,
                          config_.patch_radius);
   double d_ncc = 0, ncc = 0, second = -1;
-  if (!SearchRow(right, patch_[0].get(), xl, yl, min_d, max_d, false, &d_ncc, &ncc, &second))
+  if (!SearchRow(right, patch_[0].get(), xc, yc, min_d, max_d, false, &d_ncc, &ncc, &second))
     return Status::Error(Code::kNotFound,
                          "corner: (%.1f, %.1f): no disparity in [%g, %g] keeps the patch in the right image",
-                         xl, yl, min_d, max_d);
+                         xc, yc, min_d, max_d);
   out.ncc = ncc;
   out.ncc_second = second;
   out.ncc_disparity_px = d_ncc;
   if (ncc < config_.min_ncc)
     return Status::Error(Code::kNotFound, "corner: (%.1f, %.1f): best correlation %.3f at d %.1f below %.3f",
-                         xl, yl, ncc, d_ncc, config_.min_ncc);
+                         xc, yc, ncc, d_ncc, config_.min_ncc);
   if (second > ncc - config_.min_ncc_margin)
     return Status::Error(Code::kNotFound,
                          "corner: (%.1f, %.1f): ambiguous match (correlation %.3f at d %.1f, another "
                          "peak %.3f)",
-                         xl, yl, ncc, d_ncc, second);
-  Result<Corner> rc = RefineAt(right, Eigen::Vector2d(xl - d_ncc, yl));
+                         xc, yc, ncc, d_ncc, second);
+  Result<Corner> rc = RefineAt(right, Eigen::Vector2d(xc - d_ncc, yc));
   if (!rc.ok()) return rc.status().WithContext("right image at d %.1f: ", d_ncc);
   out.right = *rc;
-  const double xr = rc->position_px.x(), yr = rc->position_px.y();
+  if (lc.method == Corner::Method::kEdgeLines) {  // both by the same method
+    Result<Corner> re = RefineByEdges(right, *rc);
+    if (re.ok()) {
+      out.right = *re;
+    } else {
+      out.left.method = Corner::Method::kForstner;
+      out.left.position_px = lc.forstner_px;
+      out.left.covariance_px2 = lc.forstner_covariance_px2;
+    }
+  }
+  const double xl = out.left.position_px.x(), yl = out.left.position_px.y();
+  const double xr = out.right.position_px.x(), yr = out.right.position_px.y();
   out.disparity_px = xl - xr;
   out.row_diff_px = yr - yl;
   if (std::abs(out.row_diff_px) > config_.max_row_diff_px)
@@ -452,17 +828,54 @@ Result<StereoCorner> CornerMeasurer::MatchAlongEpipolar(Gray8 left, Gray8 right,
         Code::kNotFound,
         "corner: (%.1f, %.1f): left-right check failed: back-matched d %.2f, corners' d %.2f", xl, yl, d_back,
         out.disparity_px);
-  const double dy2 = 0.25 * out.row_diff_px * out.row_diff_px;
-  const Eigen::Matrix2d& cl = lc.covariance_px2;
-  const Eigen::Matrix2d& cr = rc->covariance_px2;
-  out.sigma_disparity_px = std::sqrt(cl(0, 0) + cr(0, 0));
+  if (out.left.method == Corner::Method::kEdgeLines && out.right.method == Corner::Method::kEdgeLines) {
+    // The row-consistent pair: both images' lines at once, (x_l, y_l, x_r, y_r) with the rows tied.
+    Eigen::Matrix4d H = Eigen::Matrix4d::Zero();
+    Eigen::Vector4d g = Eigen::Vector4d::Zero();
+    const auto add = [&](const Corner& c, int o) {
+      for (int i = 0; i < c.num_edges; ++i) {
+        const CornerEdge& e = c.edges[i];
+        const Eigen::Vector2d n(-e.direction.y(), e.direction.x());
+        Eigen::Vector4d J = Eigen::Vector4d::Zero();
+        J.segment<2>(o) = n;
+        const double w = 1 / (e.sigma_px * e.sigma_px);
+        H += w * J * J.transpose();
+        g += w * J * n.dot(e.point_px - c.position_px);
+      }
+    };
+    add(out.left, 0);
+    add(out.right, 2);
+    const Eigen::Vector4d J(0, -1, 0, 1);
+    const double w = 1 / (config_.row_sigma_px * config_.row_sigma_px);
+    H += w * J * J.transpose();
+    g -= w * J * out.row_diff_px;
+    const Eigen::Matrix4d C = H.inverse();
+    const Eigen::Vector4d q = Eigen::Vector4d(xl, yl, xr, yr) + C * g;
+    if (!q.allFinite() || !C.allFinite())
+      return Status::Error(Code::kNotFound, "corner: (%.1f, %.1f): the edge lines define no pair", xl, yl);
+    const double floor2 = config_.min_sigma_px * config_.min_sigma_px;
+    out.left.position_px = q.head<2>();
+    out.right.position_px = q.tail<2>();
+    out.left.covariance_px2 = C.block<2, 2>(0, 0) + floor2 * Eigen::Matrix2d::Identity();
+    out.right.covariance_px2 = C.block<2, 2>(2, 2) + floor2 * Eigen::Matrix2d::Identity();
+    out.disparity_px = q(0) - q(2);
+    out.sigma_disparity_px = std::sqrt(std::max(0.0, C(0, 0) + C(2, 2) - 2 * C(0, 2)) + 2 * floor2);
+    out.rect_px = Eigen::Vector2d(q(0), 0.5 * (q(1) + q(3)));
+    out.sigma_xy_px = Eigen::Vector2d(std::sqrt(C(0, 0) + floor2),
+                                      std::sqrt(0.25 * (C(1, 1) + C(3, 3) + 2 * C(1, 3)) + 0.5 * floor2));
+  } else {
+    const double dy2 = 0.25 * out.row_diff_px * out.row_diff_px;
+    const Eigen::Matrix2d& cl = out.left.covariance_px2;
+    const Eigen::Matrix2d& cr = out.right.covariance_px2;
+    out.sigma_disparity_px = std::sqrt(cl(0, 0) + cr(0, 0));
+    out.rect_px = Eigen::Vector2d(xl, 0.5 * (yl + yr));
+    out.sigma_xy_px = Eigen::Vector2d(std::sqrt(cl(0, 0)), std::sqrt(0.25 * (cl(1, 1) + cr(1, 1)) + dy2));
+  }
   if (out.sigma_disparity_px > config_.max_sigma_disparity_px)
     return Status::Error(
         Code::kNotFound,
         "corner: (%.1f, %.1f): corner too weakly defined: disparity 1-sigma %.2f px above %.2f", xl, yl,
         out.sigma_disparity_px, config_.max_sigma_disparity_px);
-  out.rect_px = Eigen::Vector2d(xl, 0.5 * (yl + yr));
-  out.sigma_xy_px = Eigen::Vector2d(std::sqrt(cl(0, 0)), std::sqrt(0.25 * (cl(1, 1) + cr(1, 1)) + dy2));
   return out;
 }
 
@@ -597,7 +1010,7 @@ Result<int> CornerMeasurer::ProposeCorners(Gray8 left, Gray8 right, double min_d
       continue;
     }
     ++tried;
-    Result<Corner> lc = RefineAt(left, Eigen::Vector2d(c.x, c.y));
+    Result<Corner> lc = Refine(left, Eigen::Vector2d(c.x, c.y));
     if (!lc.ok()) continue;
     lc->response = c.response;
     bool near = false;

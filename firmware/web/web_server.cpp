@@ -149,6 +149,7 @@ int QueryInt(const httplib::Request& req, const char* key, int fallback, bool* o
 
 Json PointJson(const StereoCorner& s, const MeasuredPoint& p) {
   return Json{{"ok", true},
+              {"method", s.left.method == Corner::Method::kEdgeLines ? "edge lines" : "Förstner"},
               {"left_px", Vec2(s.left.position_px)},
               {"right_px", Vec2(s.right.position_px)},
               {"disparity_px", s.disparity_px},

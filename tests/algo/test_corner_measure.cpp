@@ -1,9 +1,11 @@
 // Click-to-measure corners (algo/corner_measure.h) on synthetic images: polygons rendered with 8x8
 // supersampling at known subpixel vertices, blurred (sigma 0.8 px) and noisy (1.5 DN); the in-house Förstner
-// refinement against cv::cornerSubPix from the same start point and against the truth; matching along the row
-// of a shifted pair; the triangulation's covariance against a numerical Jacobian; distance and plane;
-// refusals. With SEAMHEAD_CORNER_FIXTURE (corner_measure_tests): only the simulated fixture's vertices
-// clicked and measured through the recovered calibration.
+// refinement against cv::cornerSubPix from the same start point and against the truth; the edge-line
+// refinement against the truth on acute and obtuse corners, alone and in stereo, and its fallback to
+// Förstner's estimate; matching along the row of a shifted pair; the triangulation's covariance against a
+// numerical Jacobian; distance and plane; refusals. With SEAMHEAD_CORNER_FIXTURE (corner_measure_tests):
+// only the simulated fixture's visible vertices clicked and measured through the recovered calibration,
+// every one of them (Förstner's point estimate alone printed for comparison).
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -219,6 +221,89 @@ TEST(CornerMeasure, MatchesAlongTheRowToAFractionOfAPixel) {
   EXPECT_GE(on_vertex, n);
 }
 
+// A convex quadrilateral with an obtuse (153 degrees) vertex whose edges run 11 and 16 degrees off the rows,
+// two acute ones (42, 40) and a blunt one (125), shifted right by `dx`.
+std::vector<Polygon> Obtuse(double dx = 0) {
+  Polygon q{{{60.3, 150.6}, {160.7, 130.2}, {270.4, 160.9}, {160.2, 210.5}}, 185};
+  for (Eigen::Vector2d& v : q.v) v.x() += dx;
+  return {q};
+}
+
+TEST(CornerMeasure, EdgeLinesRefineObtuseCornersWhereFoerstnerCannot) {
+  const std::vector<Eigen::Vector2d> vertices = Obtuse()[0].v;
+  const Synthetic im = Render(Obtuse(), 1.5, 21);
+  CornerMeasurer m = Configured();  // defaults: edge lines
+  const Eigen::Vector2d offsets[] = {{2.3, -1.7}, {-1.6, 2.4}, {0.9, 0.8}};
+  double max_edges = 0, sum_edges = 0, sum_forstner = 0;
+  int n = 0;
+  for (const Eigen::Vector2d& truth : vertices)
+    for (const Eigen::Vector2d& off : offsets) {
+      Result<Corner> c = m.RefineCorner(im.view(), truth + off, 5);
+      ASSERT_TRUE(c.ok()) << c.status().message();
+      EXPECT_EQ(c->method, Corner::Method::kEdgeLines) << "truth (" << truth.x() << ", " << truth.y() << ")";
+      EXPECT_EQ(c->num_edges, 2);
+      const double e = (c->position_px - truth).norm(), ef = (c->forstner_px - truth).norm();
+      if (&off == &offsets[0])  // the same from every start: from Förstner's estimate on
+        std::printf("vertex (%.1f, %.1f): edge lines |e| %.4f px (1-sigma %.3f), Förstner %.4f px\n",
+                    truth.x(), truth.y(), e, c->sigma_px(), ef);
+      max_edges = std::max(max_edges, e);
+      sum_edges += e;
+      sum_forstner += ef;
+      ++n;
+      EXPECT_LE(e, 0.1);
+      EXPECT_LT(c->sigma_px(), 0.2);
+    }
+  std::printf(
+      "edge lines on the quadrilateral, %d clicks: |e| mean %.4f max %.4f px; Förstner mean %.4f px\n", n,
+      sum_edges / n, max_edges, sum_forstner / n);
+  EXPECT_LT(sum_edges / n, 0.5 * sum_forstner / n);
+
+  // In stereo: every vertex to a few hundredths of a pixel in disparity; Förstner's pair of the obtuse
+  // vertex is too weakly defined along its bisector and refused.
+  const double d = 41.37;
+  const Synthetic left = Render(Obtuse(), 1.5, 22), right = Render(Obtuse(-d), 1.5, 23);
+  CornerConfig forstner;
+  forstner.refinement = CornerConfig::Refinement::kForstner;
+  CornerMeasurer mf = Configured(forstner);
+  for (const Eigen::Vector2d& truth : vertices) {
+    if (truth.x() - d < 15) continue;
+    Result<Corner> lc = m.RefineCorner(left.view(), truth + Eigen::Vector2d(-2, 2), 6);
+    ASSERT_TRUE(lc.ok()) << lc.status().message();
+    Result<StereoCorner> s = m.MatchAlongEpipolar(left.view(), right.view(), *lc, 5, 90);
+    ASSERT_TRUE(s.ok()) << s.status().message();
+    EXPECT_EQ(s->right.method, Corner::Method::kEdgeLines);
+    Result<Corner> lf = mf.RefineCorner(left.view(), truth + Eigen::Vector2d(-2, 2), 6);
+    ASSERT_TRUE(lf.ok()) << lf.status().message();
+    Result<StereoCorner> sf = mf.MatchAlongEpipolar(left.view(), right.view(), *lf, 5, 90);
+    std::printf(
+        "vertex (%.1f, %.1f) in stereo: edge lines d %.4f +- %.3f px (|e| %.4f), row %.3f; Förstner %s\n",
+        truth.x(), truth.y(), s->disparity_px, s->sigma_disparity_px, std::abs(s->disparity_px - d),
+        s->rect_px.y() - truth.y(), sf.ok() ? "matched" : sf.status().message());
+    if (sf.ok()) std::printf("   Förstner d %.4f +- %.3f px\n", sf->disparity_px, sf->sigma_disparity_px);
+    if (truth == vertices[1]) {
+      EXPECT_FALSE(sf.ok()) << "Förstner's obtuse pair";
+    }
+    EXPECT_LE(std::abs(s->disparity_px - d), 0.05);
+    EXPECT_LE(std::abs(s->rect_px.y() - truth.y()), 0.1);
+    EXPECT_LT(s->sigma_disparity_px, 0.2);
+  }
+}
+
+TEST(CornerMeasure, EdgeLinesFallBackToFoerstnerOnShortEdges) {
+  // A 7 px square: a corner for Förstner, but no edge long enough for a line.
+  Polygon sq{{{100.3, 100.6}, {107.3, 100.6}, {107.3, 107.6}, {100.3, 107.6}}, 200};
+  const Synthetic im = Render({sq}, 1.5, 31);
+  CornerMeasurer m = Configured();
+  Result<Corner> c = m.RefineCorner(im.view(), {100, 100}, 3);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->method, Corner::Method::kForstner);
+  EXPECT_EQ(c->position_px, c->forstner_px);
+  Result<Corner> e = m.RefineByEdges(im.view(), *c);
+  ASSERT_FALSE(e.ok());
+  EXPECT_EQ(e.status().code(), Code::kNotFound);
+  std::printf("short edges: %s\n", e.status().message());
+}
+
 TEST(CornerMeasure, TriangulationPropagatesTheCovariance) {
   // A rectified rig as OpenCV's stereoRectify gives it: f 1600, centre (640, 512), baseline 150 mm.
   Eigen::Matrix4d Q = Eigen::Matrix4d::Zero();
@@ -327,7 +412,9 @@ TEST(CornerMeasure, RefusesClicksWithoutACorner) {
        // (corner_measure_tests)
 
 // The box's true vertices seen by both cameras of the true rig (no surface nearer than 0.5 mm in front of
-// them), clicked a few px off like an operator, measured through the recovered calibration.
+// them), clicked a few px off like an operator, measured through the recovered calibration: every one of
+// them (the obtuse foot vertex too, whose right view has a shadow wedge along one edge), the mean 3-D error
+// within 0.5 mm; Förstner's point estimate alone (refinement kForstner) printed beside each.
 TEST(CornerMeasureFixture, ClickedVerticesThroughTheRecoveredCalibration) {
   const std::string src = SEAMHEAD_SOURCE_DIR;
   const char* calib_path = std::getenv("SEAMHEAD_RECOVERED_CALIB");
@@ -356,16 +443,20 @@ TEST(CornerMeasureFixture, ClickedVerticesThroughTheRecoveredCalibration) {
   const double dmin = engine.matcher_config().min_disparity;
   const double dmax = dmin + engine.matcher_config().num_disparities;
 
-  CornerMeasurer m;
+  CornerMeasurer m;  // defaults: edge lines
   ASSERT_TRUE(m.Configure(left.width, left.height, {}).ok());
+  CornerConfig forstner_config;  // for comparison: Förstner's point estimate alone
+  forstner_config.refinement = CornerConfig::Refinement::kForstner;
+  CornerMeasurer mf;
+  ASSERT_TRUE(mf.Configure(left.width, left.height, forstner_config).ok());
   const StereoCalibration truth = sim::TrueCalibration(*rig);
   const Eigen::Matrix4d cam_from_robot = truth.robot_from_cam.inverse();
   const Eigen::Vector3d centre[2] = {
       truth.robot_from_cam.block<3, 1>(0, 3),
       (truth.robot_from_cam * (Eigen::Vector4d() << -truth.R.transpose() * truth.T, 1).finished()).head<3>()};
   const Eigen::Vector2d offsets[] = {{2.6, -1.9}, {-2.2, 2.4}, {1.5, 2.8}, {-2.9, -1.2}};
-  int visible = 0, measured = 0;
-  double sum = 0, worst = 0, sum_sigma = 0;
+  int visible = 0, measured = 0, by_edges = 0, forstner_measured = 0;
+  double sum = 0, worst = 0, sum_sigma = 0, forstner_sum = 0, forstner_worst = 0;
   std::vector<std::pair<MeasuredPoint, Eigen::Vector3d> > points;  // measured, true
   points.reserve(64);
   std::size_t measure_allocations = 0;
@@ -395,19 +486,37 @@ TEST(CornerMeasureFixture, ClickedVerticesThroughTheRecoveredCalibration) {
       Result<MeasuredCorner> r =
           m.Measure(left, right, click, 6, dmin, dmax, rect.Q, engine.robot_from_rect());
       measure_allocations += test::AllocationCount() - allocs_before;
+      Result<MeasuredCorner> rf =
+          mf.Measure(left, right, click, 6, dmin, dmax, rect.Q, engine.robot_from_rect());
+      char forstner[160];
+      if (rf.ok()) {
+        const double ef = (rf->point.position_mm - corner).norm();
+        std::snprintf(forstner, sizeof forstner, "%.3f mm (d %.2f +- %.2f px)", ef, rf->stereo.disparity_px,
+                      rf->stereo.sigma_disparity_px);
+        ++forstner_measured;
+        forstner_sum += ef;
+        forstner_worst = std::max(forstner_worst, ef);
+      } else {
+        std::snprintf(forstner, sizeof forstner, "refused (%.100s)", rf.status().message());
+      }
       if (!r.ok()) {
         EXPECT_EQ(r.status().code(), Code::kNotFound);
-        std::printf("vertex %d (%.1f %.1f %.1f) at px (%.1f, %.1f): refused: %s\n", v, corner.x(), corner.y(),
-                    corner.z(), px.x(), px.y(), r.status().message());
+        std::printf("vertex %d (%.1f %.1f %.1f) at px (%.1f, %.1f): refused: %s; Förstner alone: %s\n", v,
+                    corner.x(), corner.y(), corner.z(), px.x(), px.y(), r.status().message(), forstner);
+        ADD_FAILURE() << "visible vertex " << v << " refused";
         continue;
       }
       const double e = (r->point.position_mm - corner).norm();
+      const StereoCorner& st = r->stereo;
+      const bool edges = st.left.method == Corner::Method::kEdgeLines;
       std::printf(
-          "vertex %d (%.1f %.1f %.1f) at px (%.1f, %.1f): corner (%.2f, %.2f) d %.2f +- %.2f px, dy %.2f, "
-          "ncc %.3f: error %.3f mm, 1-sigma %.3f mm\n",
-          v, corner.x(), corner.y(), corner.z(), px.x(), px.y(), r->stereo.left.position_px.x(),
-          r->stereo.left.position_px.y(), r->stereo.disparity_px, r->stereo.sigma_disparity_px,
-          r->stereo.row_diff_px, r->stereo.ncc, e, r->point.sigma_mm);
+          "vertex %d (%.1f %.1f %.1f) at px (%.1f, %.1f): %s %d+%d lines, corner (%.2f, %.2f) d %.2f +- %.2f "
+          "px, "
+          "dy %.2f, ncc %.3f: error %.3f mm, 1-sigma %.3f mm; Förstner alone: %s\n",
+          v, corner.x(), corner.y(), corner.z(), px.x(), px.y(), edges ? "edges" : "Förstner",
+          st.left.num_edges, st.right.num_edges, st.left.position_px.x(), st.left.position_px.y(),
+          st.disparity_px, st.sigma_disparity_px, st.row_diff_px, st.ncc, e, r->point.sigma_mm, forstner);
+      by_edges += edges;
       ++measured;
       sum += e;
       sum_sigma += r->point.sigma_mm;
@@ -417,14 +526,15 @@ TEST(CornerMeasureFixture, ClickedVerticesThroughTheRecoveredCalibration) {
   }
   ASSERT_GT(measured, 0);
   std::printf(
-      "fixture vertices: %d visible to both cameras, %d measured: mean 3-D error %.3f mm, max %.3f mm "
-      "(mean 1-sigma %.3f mm)\n",
-      visible, measured, sum / measured, worst, sum_sigma / measured);
-  EXPECT_GE(visible, 5);
-  EXPECT_GE(measured, visible - 1) << "at most one (weakly defined) vertex refused";
+      "fixture vertices: %d visible to both cameras, %d measured (%d by edge lines): mean 3-D error %.3f mm, "
+      "max %.3f mm (mean 1-sigma %.3f mm); Förstner alone: %d measured, mean %.3f mm, max %.3f mm\n",
+      visible, measured, by_edges, sum / measured, worst, sum_sigma / measured, forstner_measured,
+      forstner_measured ? forstner_sum / forstner_measured : 0.0, forstner_worst);
+  EXPECT_GE(visible, 7);
+  EXPECT_EQ(measured, visible) << "every visible vertex measured";
   EXPECT_EQ(measure_allocations, 0u) << "Measure() allocated after Configure()";
-  EXPECT_LE(sum / measured, 0.5);
-  EXPECT_LE(worst, 1.0);
+  EXPECT_LE(sum / measured, 0.5) << "the Done-when figure";
+  EXPECT_LE(worst, 0.6);
   // Two points give a distance, three a plane.
   if (points.size() >= 3) {
     const Distance3D d = CornerMeasurer::Distance(points[0].first, points[1].first);
