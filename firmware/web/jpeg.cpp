@@ -45,6 +45,7 @@ bool Compress(const std::uint8_t* pixels, int width, int height, int channels, i
   c.in_color_space = channels == 1 ? JCS_GRAYSCALE : JCS_RGB;
   jpeg_set_defaults(&c);
   jpeg_set_quality(&c, quality, TRUE);
+  c.dct_method = JDCT_IFAST;  // the fast integer DCT: these are live views, not archives
   jpeg_start_compress(&c, TRUE);
   const std::size_t stride = static_cast<std::size_t>(width) * channels;
   while (c.next_scanline < c.image_height) {

@@ -35,7 +35,7 @@ Rgb Ramp(double t) {
   t = std::clamp(t, 0.0, 1.0) * 4;
   const int i = std::min(3, static_cast<int>(t));
   const double f = t - i;
-  auto mix = [&](std::uint8_t a, std::uint8_t b) { return static_cast<std::uint8_t>(std::lround(a + f * (b - a))); };
+  auto mix = [&](std::uint8_t a, std::uint8_t b) { return static_cast<std::uint8_t>(a + f * (b - a) + 0.5); };
   return {mix(stops[i].r, stops[i + 1].r), mix(stops[i].g, stops[i + 1].g), mix(stops[i].b, stops[i + 1].b)};
 }
 
@@ -236,22 +236,24 @@ Result<Bytes> WebScan::Jpeg(Image2D image, int scale, bool overlay) const {
   return Cached(key, [&]() -> Result<std::string> {
     const int ow = width_ / scale, oh = height_ / scale;
     if (image == Image2D::kDisparity) {
-      // The colour range spans the 2nd to the 98th percentile of the measured disparities: a few far
-      // outliers do not flatten the workpiece into one colour.
-      std::vector<float> valid;
+      // The colour range spans the 2nd to the 98th percentile of the measured disparities (a histogram
+      // over the search range, 1/8 px bins): a few outliers do not flatten the workpiece into one colour.
+      const double d0 = min_disparity_, bin = 0.125;
+      const int bins = std::max(1, static_cast<int>((num_disparities_ + 1) / bin));
+      std::vector<int> histogram(static_cast<std::size_t>(bins), 0);
+      int valid = 0;
       for (int y = 0; y < oh; ++y)
         for (int x = 0; x < ow; ++x)
-          if (const float d = disparity_[static_cast<std::size_t>(y * scale) * width_ + x * scale]; IsValidDisparity(d))
-            valid.push_back(d);
-      float lo = 0, hi = 1;
-      if (!valid.empty()) {
-        const auto at = [&](double q) {
-          auto it = valid.begin() + static_cast<std::ptrdiff_t>(q * static_cast<double>(valid.size() - 1));
-          std::nth_element(valid.begin(), it, valid.end());
-          return *it;
-        };
-        lo = at(0.02);
-        hi = at(0.98);
+          if (const float d = disparity_[static_cast<std::size_t>(y * scale) * width_ + x * scale]; IsValidDisparity(d)) {
+            ++histogram[static_cast<std::size_t>(std::clamp(static_cast<int>((d - d0) / bin), 0, bins - 1))];
+            ++valid;
+          }
+      float lo = static_cast<float>(d0), hi = static_cast<float>(d0 + num_disparities_);
+      for (int i = 0, seen = 0; i < bins && valid > 0; ++i) {
+        const int before = seen;
+        seen += histogram[static_cast<std::size_t>(i)];
+        if (before <= 0.02 * valid && seen > 0.02 * valid) lo = static_cast<float>(d0 + i * bin);
+        if (before <= 0.98 * valid && seen > 0.98 * valid) hi = static_cast<float>(d0 + (i + 1) * bin);
       }
       std::vector<std::uint8_t> rgb(static_cast<std::size_t>(ow) * oh * 3, 0);
       const double span = hi > lo ? hi - lo : 1.0;

@@ -1,5 +1,6 @@
 #include "firmware/web/web_server.h"
 
+#include <pthread.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -31,8 +32,10 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
-void ServiceThread(int nice) {
+// `name` shows in top -H and /proc/<pid>/task/*/comm (at most 15 characters).
+void ServiceThread(int nice, const char* name) {
   SetCurrentThreadRole(ThreadRole::kService);
+  (void)pthread_setname_np(pthread_self(), name);
   if (nice > 0) (void)setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), nice);
 }
 
@@ -46,11 +49,11 @@ class CappedQueue final : public httplib::TaskQueue {
   CappedQueue(int workers, int nice, std::atomic<std::uint64_t>* refused) : refused_(refused) {
     for (int i = 0; i < workers; ++i)
       threads_.emplace_back([this, nice] {
-        ServiceThread(nice);
+        ServiceThread(nice, "web-http");
         Run(&queue_, false);
       });
     overflow_thread_ = std::thread([this, nice] {
-      ServiceThread(nice);
+      ServiceThread(nice, "web-overflow");
       t_overflow = true;
       Run(&overflow_, true);
     });
@@ -216,7 +219,7 @@ struct WebServer::Impl final : ControllerLink {
   }
 
   void BuildLoop() {
-    ServiceThread(config.thread_nice);
+    ServiceThread(config.thread_nice, "web-build");
     while (!stop.load()) {
       if (const ScanSnapshot* s = exchange.TakeLatest()) {
         Result<std::shared_ptr<WebScan>> w = WebScan::Build(*s, config.source);
@@ -590,7 +593,7 @@ Status WebServer::Start() {
   m.stop.store(false);
   m.builder = std::thread([&m] { m.BuildLoop(); });
   m.listener = std::thread([&m] {
-    ServiceThread(m.config.thread_nice);
+    ServiceThread(m.config.thread_nice, "web-listen");
     m.http.listen_after_bind();
   });
   m.started = true;
