@@ -411,8 +411,8 @@ struct WebServer::Impl final : ControllerLink {
   }
 
   void Routes() {
-    http.set_pre_routing_handler([](const httplib::Request&, httplib::Response& res) {
-      res.set_header("Cache-Control", "no-store");
+    http.set_pre_routing_handler([](const httplib::Request& req, httplib::Response& res) {
+      if (req.path.rfind("/api/", 0) == 0) res.set_header("Cache-Control", "no-store");
       if (!t_overflow) return httplib::Server::HandlerResponse::Unhandled;
       res.set_header("Connection", "close");
       SendError(res, 503, "too many connections (web.max_connections): try again");
