@@ -144,9 +144,14 @@ gtest_discover_tests(e2e_tests PROPERTIES LABELS system DISCOVERY_TIMEOUT 60)
 # Calibration on real photos and the simulated calibrate -> register chain.
 add_executable(calibration_tests tools/test_calibration.cpp)
 target_include_directories(calibration_tests PRIVATE support)
-target_link_libraries(calibration_tests PRIVATE seamhead_tools GTest::gtest GTest::gtest_main)
+target_link_libraries(calibration_tests PRIVATE seamhead_tools nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 target_compile_definitions(calibration_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
-gtest_discover_tests(calibration_tests PROPERTIES LABELS system TIMEOUT 600 DISCOVERY_TIMEOUT 60)
+add_dependencies(calibration_tests seamhead)
+# The simulated rig's calibration and registration chain are checked from the
+# recovered-calibration fixture's stereo.yaml and chain/chain.json.
+gtest_discover_tests(calibration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system TIMEOUT 600
+  FIXTURES_REQUIRED recovered_calibration
+  ENVIRONMENT SEAMHEAD_RECOVERED_CALIB=${SEAMHEAD_RECOVERED_DIR}/calib.yaml)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hal/linux/CMakeLists.txt AND TARGET seamhead_hal_linux)
   add_subdirectory(hal/linux)

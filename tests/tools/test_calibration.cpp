@@ -1,9 +1,14 @@
 // Calibration on real photos (OpenCV's stereo sample pairs) and in
 // simulation, where the truth is known: calibrate -> register -> measure.
+// The simulated calibration and registration chain are the suite's fixture
+// (fixture.recovered_calibration, run through the CLI); this file checks them.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "algo/geometry.h"
 #include "tools/calibrate.h"
@@ -74,29 +79,50 @@ TEST(CalibrateRealPhotos, BadInputIsRefusedWithTheFile) {
   EXPECT_FALSE(tools::ParseBoard("9x6", -3).ok());
 }
 
+// The directory of the suite's fixture.recovered_calibration (tests/CMakeLists.txt,
+// scripts/recovered-calibration): the simulated rig calibrated through the CLI,
+// sim-calib -> calibrate (stereo.yaml) -> sim-chain (chain/chain.json) -> register
+// (calib.yaml). Empty if ctest did not pass SEAMHEAD_RECOVERED_CALIB.
+std::string RecoveredDir() {
+  const char* calib = std::getenv("SEAMHEAD_RECOVERED_CALIB");
+  if (calib == nullptr || *calib == '\0') return "";
+  return std::filesystem::path(calib).parent_path().string();
+}
+
 TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
+  const std::string fixture = RecoveredDir();
+  ASSERT_FALSE(fixture.empty()) << "SEAMHEAD_RECOVERED_CALIB is not set: run this test through ctest, which "
+                                   "makes the calibration with fixture.recovered_calibration";
+  ASSERT_TRUE(std::filesystem::exists(std::getenv("SEAMHEAD_RECOVERED_CALIB")))
+      << std::getenv("SEAMHEAD_RECOVERED_CALIB") << " is missing: fixture.recovered_calibration failed";
   auto rig = fw::LoadRig(kSrc + "/config/rig.yaml");
   ASSERT_TRUE(rig.ok());
   const std::string dir = test::TempDir("cal_sim");
-  tools::SimCalibOptions opt;
-  ASSERT_TRUE(tools::RenderCalibrationImages(*rig, opt, dir).ok());
-  auto pairs = tools::PairsFromDirectory(dir);
-  ASSERT_TRUE(pairs.ok());
-  auto r = tools::CalibrateStereo(*pairs, opt.board);
-  ASSERT_TRUE(r.ok()) << r.status().message();
+
+  // The calibrate step's result (Zhang from 20 rendered chessboard pairs).
+  const std::string stereo_yaml = fixture + "/stereo.yaml";
+  auto calib = fw::LoadCalibration(stereo_yaml);
+  ASSERT_TRUE(calib.ok()) << calib.status().message() << " (delete " << fixture
+                          << " to have fixture.recovered_calibration make it again)";
+  cv::FileStorage fs(stereo_yaml, cv::FileStorage::READ);
+  const cv::FileNode cal_report = fs["calibration_report"];
+  ASSERT_TRUE(cal_report.isMap() && cal_report["pairs_used"].isInt() && cal_report["rms_px"].isReal())
+      << stereo_yaml << ": no calibration_report with pairs_used and rms_px";
+  const std::size_t pairs_used = static_cast<std::size_t>(static_cast<int>(cal_report["pairs_used"]));
+  const double rms_px = static_cast<double>(cal_report["rms_px"]);
   const StereoCalibration truth = sim::TrueCalibration(*rig);
-  const tools::CalibrationErrors e = tools::CompareCalibration(r->calib, truth);
+  const tools::CalibrationErrors e = tools::CompareCalibration(*calib, truth);
   std::printf(
       "sim calibration: %zu pairs, RMS %.4f px, focal %.4f %%, principal point %.3f px, baseline %.4f mm, "
       "rotation %.5f deg\n",
-      r->used.size(), r->rms_px, e.focal_percent, e.principal_px, e.baseline_mm, e.rotation_deg);
-  EXPECT_GE(r->used.size(), 15u);
+      pairs_used, rms_px, e.focal_percent, e.principal_px, e.baseline_mm, e.rotation_deg);
+  EXPECT_GE(pairs_used, 15u);
   EXPECT_LE(e.focal_percent, 0.2);
   EXPECT_LE(e.baseline_mm, 0.2);
   EXPECT_LE(e.rotation_deg, 0.1);
 
   // The plate scan through the recovered calibration still meets the target.
-  StereoCalibration recovered = r->calib;
+  StereoCalibration recovered = *calib;
   recovered.robot_from_cam = truth.robot_from_cam;
   auto scene = fw::LoadScene(kSrc + "/config/scenes/plate.yaml");
   auto config = fw::LoadScanConfig(kSrc + "/config/scan.yaml");
@@ -111,12 +137,27 @@ TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
   EXPECT_LE(depth.rms_mm, 0.3);
   EXPECT_GE(depth.valid_fraction, 0.95);
 
-  // Register the head to the robot from touched points, then measure targets.
-  tools::ChainOptions chain_options;
-  chain_options.scan = *config;
-  auto chain = tools::RunRegistrationChain(*rig, r->calib, chain_options, dir + "/chain");
-  ASSERT_TRUE(chain.ok()) << chain.status().message();
-  const tools::AxisErrors& t = chain->targets;
+  // The sim-chain step: the head registered to the robot from touched points,
+  // then targets measured in the robot frame (chain/chain.json).
+  const std::string chain_json = fixture + "/chain/chain.json";
+  std::ifstream chain_file(chain_json);
+  ASSERT_TRUE(chain_file) << chain_json << ": cannot read (fixture.recovered_calibration's sim-chain step)";
+  const nlohmann::json chain = nlohmann::json::parse(chain_file, nullptr, false);
+  ASSERT_FALSE(chain.is_discarded()) << chain_json << ": not JSON";
+  for (const char* key : {"targets", "mean_abs_mm", "max_abs_mm", "scan_targets", "scan_mean_abs_mm",
+                          "scan_max_abs_mm"})
+    ASSERT_TRUE(chain.contains(key)) << chain_json << " has no " << key << " (written by an older seamhead "
+                                     << "sim-chain? delete " << fixture << " to make it again)";
+  auto axis = [&](const char* count, const char* mean, const char* max) {
+    tools::AxisErrors a;
+    a.count = chain.at(count).get<int>();
+    for (int k = 0; k < 3; ++k) {
+      a.mean_abs[k] = chain.at(mean).at(k).get<double>();
+      a.max_abs[k] = chain.at(max).at(k).get<double>();
+    }
+    return a;
+  };
+  const tools::AxisErrors t = axis("targets", "mean_abs_mm", "max_abs_mm");
   std::printf("chain targets (%d): mean |e| [%.3f %.3f %.3f] mm, max |e| [%.3f %.3f %.3f] mm\n", t.count,
               t.mean_abs.x(), t.mean_abs.y(), t.mean_abs.z(), t.max_abs.x(), t.max_abs.y(), t.max_abs.z());
   EXPECT_GT(t.count, 200);
@@ -127,7 +168,7 @@ TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
   EXPECT_LE(t.max_abs.y(), 0.3);
   EXPECT_LE(t.max_abs.z(), 0.8);
   // The same targets located by full spacetime scans (disparity at the corner).
-  const tools::AxisErrors& sc = chain->scan_targets;
+  const tools::AxisErrors sc = axis("scan_targets", "scan_mean_abs_mm", "scan_max_abs_mm");
   std::printf("chain targets in scans (%d): mean |e| [%.3f %.3f %.3f] mm, max |e| [%.3f %.3f %.3f] mm\n",
               sc.count, sc.mean_abs.x(), sc.mean_abs.y(), sc.mean_abs.z(), sc.max_abs.x(), sc.max_abs.y(),
               sc.max_abs.z());
@@ -141,7 +182,7 @@ TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
 
   // Head on the robot: hand-eye from 12 stations around a fixed board (robot
   // pose noise 0.05 mm, 0.01 deg), then targets seen from new flange poses.
-  auto he = tools::RunHandEyeSimulation(*rig, r->calib, tools::HandEyeSimOptions{}, dir + "/handeye");
+  auto he = tools::RunHandEyeSimulation(*rig, *calib, tools::HandEyeSimOptions{}, dir + "/handeye");
   ASSERT_TRUE(he.ok()) << he.status().message();
   const tools::AxisErrors& h = he->targets;
   std::printf(
@@ -157,7 +198,7 @@ TEST(CalibrateSimulatedRig, RecoversTheRigAndTheChainMeasuresInMillimetres) {
   EXPECT_LE(h.max_abs.maxCoeff(), 0.6);
 
   // A scan from a flange pose reports the plate in the robot base frame.
-  StereoCalibration on_robot = r->calib;
+  StereoCalibration on_robot = *calib;
   on_robot.has_flange_from_cam = true;
   on_robot.flange_from_cam = he->solve.flange_from_cam.matrix();
   sim::RigConfig moved = *rig;

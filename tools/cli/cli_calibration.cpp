@@ -168,12 +168,17 @@ int RunSimChain(const Options& o) {
   if (Status s = tools::SaveCalibration(o.out + "/calib.yaml", *calib, nullptr); !s.ok()) return Fail(s);
   std::FILE* f = std::fopen((o.out + "/chain.json").c_str(), "w");
   if (f) {
+    // targets: corners triangulated from the uniform pairs; scan_targets: the
+    // same kind of corners located in full spacetime scans (robot frame, mm).
     const tools::AxisErrors& e = r->targets;
+    const tools::AxisErrors& s = r->scan_targets;
     std::fprintf(f,
                  "{\"targets\": %d, \"mean_abs_mm\": [%.5f, %.5f, %.5f], \"max_abs_mm\": [%.5f, %.5f, %.5f], "
-                 "\"registration_rms_mm\": %.5f}\n",
+                 "\"registration_rms_mm\": %.5f, \"scan_targets\": %d, \"scan_mean_abs_mm\": [%.5f, %.5f, %.5f], "
+                 "\"scan_max_abs_mm\": [%.5f, %.5f, %.5f]}\n",
                  r->target_count, e.mean_abs.x(), e.mean_abs.y(), e.mean_abs.z(), e.max_abs.x(),
-                 e.max_abs.y(), e.max_abs.z(), r->registration.rms_mm);
+                 e.max_abs.y(), e.max_abs.z(), r->registration.rms_mm, r->scan_target_count, s.mean_abs.x(),
+                 s.mean_abs.y(), s.mean_abs.z(), s.max_abs.x(), s.max_abs.y(), s.max_abs.z());
     std::fclose(f);
   }
   return 0;
