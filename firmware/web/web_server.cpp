@@ -62,16 +62,19 @@ class CappedQueue final : public httplib::TaskQueue {
   ~CappedQueue() override { shutdown(); }
 
   void enqueue(std::function<void()> fn) override {
+    bool overflow;
     {
       std::lock_guard lock(mu_);
-      if (busy_ + static_cast<int>(queue_.size()) < workers_) {
-        queue_.push_back(std::move(fn));
-      } else {
+      overflow = busy_ + static_cast<int>(queue_.size()) >= workers_;
+      if (overflow) {
         refused_->fetch_add(1);
         overflow_.push_back(std::move(fn));
+      } else {
+        queue_.push_back(std::move(fn));
       }
     }
-    cv_.notify_all();
+    // One thread wakes for one connection (not all of them: on this VM every wake-up is a costly syscall).
+    (overflow ? overflow_cv_ : cv_).notify_one();
   }
 
   void shutdown() override {
@@ -81,6 +84,7 @@ class CappedQueue final : public httplib::TaskQueue {
       stopping_ = true;
     }
     cv_.notify_all();
+    overflow_cv_.notify_all();
     for (std::thread& t : threads_) t.join();
     overflow_thread_.join();
   }
@@ -91,7 +95,7 @@ class CappedQueue final : public httplib::TaskQueue {
       std::function<void()> fn;
       {
         std::unique_lock lock(mu_);
-        cv_.wait(lock, [&] { return stopping_ || !q->empty(); });
+        (overflow ? overflow_cv_ : cv_).wait(lock, [&] { return stopping_ || !q->empty(); });
         if (q->empty()) return;  // stopping, nothing left
         fn = std::move(q->front());
         q->pop_front();
@@ -106,7 +110,7 @@ class CappedQueue final : public httplib::TaskQueue {
   }
 
   std::mutex mu_;
-  std::condition_variable cv_;
+  std::condition_variable cv_, overflow_cv_;
   std::deque<std::function<void()>> queue_, overflow_;
   std::vector<std::thread> threads_;
   std::thread overflow_thread_;
