@@ -12,6 +12,14 @@
 
 namespace seamhead::fw {
 
+Json TimingsJson(const StageTimes& ms) {
+  return {{"capture", ms.capture},         {"rectify", ms.rectify},       {"match", ms.match},
+          {"filter", ms.filter},           {"smooth", ms.smooth},         {"triangulate", ms.triangulate},
+          {"mesh", ms.mesh},               {"segment", ms.segment},       {"fit", ms.fit},
+          {"seam_detect", ms.seam_detect}, {"seam_match", ms.seam_match}, {"seam_path", ms.seam_path},
+          {"total", ms.total}};
+}
+
 ResultInputs InputsOf(const ScanReport& report, const ScanEngine& engine) {
   ResultInputs in;
   in.report = &report;
@@ -33,11 +41,7 @@ Json ResultJson(const ResultInputs& in, const std::string& source) {
   Json j;
   j["scan_id"] = r.scan_id;
   j["source"] = source;
-  j["timings_ms"] = {{"capture", r.ms.capture}, {"rectify", r.ms.rectify},         {"match", r.ms.match},
-                     {"filter", r.ms.filter},   {"smooth", r.ms.smooth},           {"triangulate", r.ms.triangulate},
-                     {"mesh", r.ms.mesh},       {"segment", r.ms.segment},         {"fit", r.ms.fit},
-                     {"seam_detect", r.ms.seam_detect}, {"seam_match", r.ms.seam_match},
-                     {"seam_path", r.ms.seam_path},     {"total", r.ms.total}};
+  j["timings_ms"] = TimingsJson(r.ms);
   j["valid_points"] = r.valid_points;
   const DepthSummary depth = SummarizeDepth(in.disparity, in.Q);
   j["depth"] = {{"min_mm", depth.min_mm}, {"max_mm", depth.max_mm}, {"mean_mm", depth.mean_mm},

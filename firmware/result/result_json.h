@@ -39,6 +39,8 @@ inline Json ResultJson(const ScanReport& report, const ScanEngine& engine, const
   return ResultJson(InputsOf(report, engine), source);
 }
 
+// The stage timings (ms) as result.json's "timings_ms" (also in the operator page's status).
+Json TimingsJson(const StageTimes& ms);
 // One object per primitive (schema: docs/result.md).
 Json PrimitivesJson(std::span<const Primitive> primitives);
 

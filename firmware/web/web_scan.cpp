@@ -39,6 +39,20 @@ Rgb Ramp(double t) {
   return {mix(stops[i].r, stops[i + 1].r), mix(stops[i].g, stops[i + 1].g), mix(stops[i].b, stops[i + 1].b)};
 }
 
+// A gray image at 1/scale: the mean of each scale x scale block.
+std::vector<std::uint8_t> Downscale(const std::vector<std::uint8_t>& gray, int width, int height, int scale) {
+  const int ow = width / scale, oh = height / scale;
+  std::vector<std::uint8_t> out(static_cast<std::size_t>(ow) * oh);
+  for (int y = 0; y < oh; ++y)
+    for (int x = 0; x < ow; ++x) {
+      int sum = 0;
+      for (int dy = 0; dy < scale; ++dy)
+        for (int dx = 0; dx < scale; ++dx) sum += gray[static_cast<std::size_t>(y * scale + dy) * width + x * scale + dx];
+      out[static_cast<std::size_t>(y) * ow + x] = static_cast<std::uint8_t>(sum / (scale * scale));
+    }
+  return out;
+}
+
 class Canvas {
  public:
   Canvas(int w, int h) : w_(w), h_(h), px_(static_cast<std::size_t>(w) * h * 3) {}
@@ -166,14 +180,11 @@ Result<Bytes> WebScan::Cached(const std::string& key, const std::function<Result
 
 std::vector<std::uint8_t> WebScan::Overlay(Image2D image, int scale) const {
   const int ow = width_ / scale, oh = height_ / scale;
-  const std::vector<std::uint8_t>& gray = image == Image2D::kLeft ? left_ : right_;
+  const std::vector<std::uint8_t> gray = Downscale(image == Image2D::kLeft ? left_ : right_, width_, height_, scale);
   Canvas c(ow, oh);
   for (int y = 0; y < oh; ++y)
     for (int x = 0; x < ow; ++x) {
-      int sum = 0;
-      for (int dy = 0; dy < scale; ++dy)
-        for (int dx = 0; dx < scale; ++dx) sum += gray[static_cast<std::size_t>(y * scale + dy) * width_ + x * scale + dx];
-      const auto v = static_cast<std::uint8_t>(sum / (scale * scale));
+      const std::uint8_t v = gray[static_cast<std::size_t>(y) * ow + x];
       c.Set(x, y, {v, v, v});
     }
   auto project = [&](const Eigen::Vector3d& p) {
@@ -271,15 +282,7 @@ Result<Bytes> WebScan::Jpeg(Image2D image, int scale, bool overlay) const {
       const std::vector<std::uint8_t> rgb = Overlay(image, scale);
       return EncodeJpeg(rgb.data(), ow, oh, 3, kJpegQuality);
     }
-    const std::vector<std::uint8_t>& src = image == Image2D::kLeft ? left_ : right_;
-    std::vector<std::uint8_t> g(static_cast<std::size_t>(ow) * oh);
-    for (int y = 0; y < oh; ++y)
-      for (int x = 0; x < ow; ++x) {
-        int sum = 0;
-        for (int dy = 0; dy < scale; ++dy)
-          for (int dx = 0; dx < scale; ++dx) sum += src[static_cast<std::size_t>(y * scale + dy) * width_ + x * scale + dx];
-        g[static_cast<std::size_t>(y) * ow + x] = static_cast<std::uint8_t>(sum / (scale * scale));
-      }
+    const std::vector<std::uint8_t> g = Downscale(image == Image2D::kLeft ? left_ : right_, width_, height_, scale);
     return EncodeJpeg(g.data(), ow, oh, 1, kJpegQuality);
   });
 }

@@ -30,8 +30,6 @@ namespace seamhead::fw {
 
 namespace {
 
-using Json = nlohmann::ordered_json;
-
 // `name` shows in top -H and /proc/<pid>/task/*/comm (at most 15 characters).
 void ServiceThread(int nice, const char* name) {
   SetCurrentThreadRole(ThreadRole::kService);
@@ -280,19 +278,7 @@ struct WebServer::Impl final : ControllerLink {
       j["latest"] = {{"scan_id", r.scan_id},
                      {"valid_points", r.valid_points},
                      {"frames", r.frames},
-                     {"timings_ms", {{"capture", r.ms.capture},
-                                     {"rectify", r.ms.rectify},
-                                     {"match", r.ms.match},
-                                     {"filter", r.ms.filter},
-                                     {"smooth", r.ms.smooth},
-                                     {"triangulate", r.ms.triangulate},
-                                     {"mesh", r.ms.mesh},
-                                     {"segment", r.ms.segment},
-                                     {"fit", r.ms.fit},
-                                     {"seam_detect", r.ms.seam_detect},
-                                     {"seam_match", r.ms.seam_match},
-                                     {"seam_path", r.ms.seam_path},
-                                     {"total", r.ms.total}}},
+                     {"timings_ms", TimingsJson(r.ms)},
                      {"image_size", {w->width(), w->height()}},
                      {"primitives", w->primitives().size()},
                      {"seams", w->seam_count()}};
@@ -307,6 +293,15 @@ struct WebServer::Impl final : ControllerLink {
     if (!w) SendError(res, 404, "no scan yet: trigger one (or wait for the controller)");
     else res.set_header("X-Scan-Id", std::to_string(w->scan_id()));
     return w;
+  }
+
+  // ?step= of the cloud and the mesh (1..16, default web.cloud_step); 0 after answering 400.
+  int Step(const httplib::Request& req, httplib::Response& res, const char* what) const {
+    bool ok = true;
+    const int step = QueryInt(req, "step", config.cloud_step, &ok);
+    if (ok && step >= 1 && step <= 16) return step;
+    SendError(res, 400, std::string(what) + ": step must be 1..16");
+    return 0;
   }
 
   static void SendBytes(httplib::Response& res, const Bytes& b, const char* type) {
@@ -445,17 +440,15 @@ struct WebServer::Impl final : ControllerLink {
     http.Get("/api/cloud.bin", [this](const httplib::Request& req, httplib::Response& res) {
       auto w = NeedScan(res);
       if (!w) return;
-      bool ok = true;
-      const int step = QueryInt(req, "step", config.cloud_step, &ok);
-      if (!ok || step < 1 || step > 16) return SendError(res, 400, "cloud.bin: step must be 1..16");
+      const int step = Step(req, res, "cloud.bin");
+      if (step == 0) return;
       SendBytes(res, w->CloudBin(step), "application/octet-stream");
     });
     http.Get("/api/mesh.bin", [this](const httplib::Request& req, httplib::Response& res) {
       auto w = NeedScan(res);
       if (!w) return;
-      bool ok = true;
-      const int step = QueryInt(req, "step", config.cloud_step, &ok);
-      if (!ok || step < 1 || step > 16) return SendError(res, 400, "mesh.bin: step must be 1..16");
+      const int step = Step(req, res, "mesh.bin");
+      if (step == 0) return;
       Result<Bytes> b = w->MeshBin(step);
       if (!b.ok()) return SendError(res, 404, b.status().message());
       SendBytes(res, *b, "application/octet-stream");

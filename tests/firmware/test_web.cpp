@@ -400,26 +400,40 @@ class Target final : public ScanTarget {
   SimTarget target_{2};
 };
 
+// The simulated head's service with the page as one of its links, as seamhead-head wires them.
+struct ServedHead {
+  Target target;
+  HeadService service;
+  WebServer web;
+  ServedHead(comms::CommandSource control, const ScanConfig& scan)
+      : service(target, ServiceConfig{.control = control}, {Job{0, "job", scan}}),
+        web(TestConfig(), [this](const comms::Command& c) { return service.Submit(comms::CommandSource::kHost, c); }) {}
+  // The service first (it configures the engine, which gives the image size), then the page.
+  void Start() {
+    ASSERT_TRUE(service.Start(0).ok());
+    const ScanEngine& e = target.engine();
+    ASSERT_TRUE(web.Configure(e.calibration().width, e.calibration().height).ok());
+    ASSERT_TRUE(service.AddLink(&web.link()).ok());
+    ASSERT_TRUE(web.Start().ok());
+  }
+  ~ServedHead() {
+    service.Stop();
+    web.Stop();
+  }
+};
+
 #ifndef SEAMHEAD_ALLOC_COUNTER
 
 // The page's commands go to the real state machine: while the PLC holds control they are refused with
 // that reason; with control local the page triggers a scan and the page then shows it.
 TEST(WebServer, ThePagesCommandsGoToTheStateMachineWithItsRefusals) {
   for (const comms::CommandSource control : {comms::CommandSource::kModbus, comms::CommandSource::kHost}) {
-    Target target;
     ScanConfig quick;
     quick.seams_enabled = false;
-    std::vector<Job> jobs{Job{0, "quick", quick}};
-    ServiceConfig sc;
-    sc.control = control;
-    HeadService service(target, sc, jobs);
-    ASSERT_TRUE(service.Start(0).ok());
-    const ScanEngine& e = target.engine();
-    WebServer web(TestConfig(), [&](const comms::Command& c) { return service.Submit(comms::CommandSource::kHost, c); });
-    ASSERT_TRUE(web.Configure(e.calibration().width, e.calibration().height).ok());
-    ASSERT_TRUE(service.AddLink(&web.link()).ok());
-    ASSERT_TRUE(web.Start().ok());
-    httplib::Client c("127.0.0.1", web.port());
+    ServedHead head(control, quick);
+    ASSERT_NO_FATAL_FAILURE(head.Start());
+    HeadService& service = head.service;
+    httplib::Client c("127.0.0.1", head.web.port());
     auto r = c.Post("/api/command", Token(), R"({"command": "trigger"})", "application/json");
     ASSERT_TRUE(r);
     if (control == comms::CommandSource::kModbus) {
@@ -444,25 +458,16 @@ TEST(WebServer, ThePagesCommandsGoToTheStateMachineWithItsRefusals) {
       EXPECT_EQ(a->status, 409);
       EXPECT_EQ(Json::parse(a->body)["reason_code"], static_cast<int>(comms::Refusal::kNothingToAbort));
     }
-    service.Stop();
-    web.Stop();
   }
 }
 
 #else  // SEAMHEAD_ALLOC_COUNTER
 
 TEST(WebNoAlloc, TheScanThreadAllocatesNothingWhileTheServerAnswersClients) {
-  Target target;
-  std::vector<Job> jobs{Job{0, "full", ScanConfig{}}};  // every stage on
-  ServiceConfig sc;
-  sc.control = comms::CommandSource::kHost;
-  HeadService service(target, sc, jobs);
-  ASSERT_TRUE(service.Start(0).ok());
-  const ScanEngine& e = target.engine();
-  WebServer web(TestConfig(), [&](const comms::Command& c) { return service.Submit(comms::CommandSource::kHost, c); });
-  ASSERT_TRUE(web.Configure(e.calibration().width, e.calibration().height).ok());
-  ASSERT_TRUE(service.AddLink(&web.link()).ok());
-  ASSERT_TRUE(web.Start().ok());
+  ServedHead head(comms::CommandSource::kHost, ScanConfig{});  // every stage on
+  ASSERT_NO_FATAL_FAILURE(head.Start());
+  HeadService& service = head.service;
+  WebServer& web = head.web;
 
   // Three clients, as three operators' pages: status, images, result, cloud every 50 ms.
   std::atomic<bool> stop{false};
