@@ -13,7 +13,7 @@ add_library(seamhead_hal_replay STATIC replay/replay_head.cpp)  # hal/replay: re
 target_link_libraries(seamhead_hal_replay PUBLIC seamhead_hal)
 
 # hal/sim: the simulated head renders with the camera and pattern models of algo/.
-add_library(seamhead_hal_sim STATIC sim/scene.cpp sim/sim_head.cpp sim/rig.cpp)
+add_library(seamhead_hal_sim STATIC sim/scene.cpp sim/sim_head.cpp sim/sim_trace.cpp sim/rig.cpp)
 target_link_libraries(seamhead_hal_sim PUBLIC seamhead_hal seamhead_algo)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/linux/CMakeLists.txt)

@@ -31,6 +31,7 @@ add_executable(unit_tests
   algo/test_seam_lap.cpp
   hal/test_hal_sim.cpp
   hal/test_sim_gaps.cpp
+  hal/test_sim_hard.cpp
   hal/test_replay_head.cpp
   hal/test_null.cpp
   firmware/test_scan_engine.cpp
@@ -66,6 +67,16 @@ add_test(NAME peers.modbus_pymodbus_mbpoll
                  --head $<TARGET_FILE:seamhead-head> --source ${PROJECT_SOURCE_DIR}
                  --work ${CMAKE_BINARY_DIR}/test-modbus-peers)
 set_tests_properties(peers.modbus_pymodbus_mbpoll PROPERTIES LABELS "system" TIMEOUT 180 SKIP_RETURN_CODE 77)
+
+# The simulated head's exposures with every hard-surface effect on allocate nothing (the same file with
+# SEAMHEAD_ALLOC_COUNTER holds only that test).
+if(NOT SEAMHEAD_SANITIZE)
+  add_executable(sim_hard_alloc_tests hal/test_sim_hard.cpp support/alloc_counter.cpp)
+  target_include_directories(sim_hard_alloc_tests PRIVATE support)
+  target_link_libraries(sim_hard_alloc_tests PRIVATE seamhead_target_sim GTest::gtest GTest::gtest_main)
+  target_compile_definitions(sim_hard_alloc_tests PRIVATE ${SEAMHEAD_TEST_DEFS} SEAMHEAD_ALLOC_COUNTER)
+  gtest_discover_tests(sim_hard_alloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS system)
+endif()
 
 add_executable(alloc_tests firmware/test_no_alloc.cpp support/alloc_counter.cpp)
 target_include_directories(alloc_tests PRIVATE support)

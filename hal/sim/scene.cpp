@@ -235,6 +235,27 @@ Status Scene::AddSeam(const SeamTruth& s) {
   return Status::Ok();
 }
 
+Status Scene::SetEnvironment(const Environment& e) {
+  if (e.ambient && !(*e.ambient >= 0))
+    return Status::Error(Code::kInvalidArgument, "scene environment: ambient %g is negative", *e.ambient);
+  if (e.glow && !(e.glow_power >= 0))
+    return Status::Error(Code::kInvalidArgument, "scene environment: glow power %g is negative",
+                         e.glow_power);
+  environment_ = e;
+  return Status::Ok();
+}
+
+Status Scene::SetInterreflection(const Interreflection& r) {
+  if (r.diffuse_samples < 0 || r.diffuse_samples > Interreflection::kMaxDiffuseSamples ||
+      r.glossy_samples < 0 || r.glossy_samples > Interreflection::kMaxGlossySamples)
+    return Status::Error(Code::kInvalidArgument,
+                         "scene interreflection: %d diffuse / %d glossy samples (0..%d / 0..%d)",
+                         r.diffuse_samples, r.glossy_samples, Interreflection::kMaxDiffuseSamples,
+                         Interreflection::kMaxGlossySamples);
+  interreflection_ = r;
+  return Status::Ok();
+}
+
 bool Scene::Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double t_min, double t_max,
                       Hit* hit) const {
   double best = t_max;

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <optional>
 #include <string>
 
 #include "algo/core/status.h"
@@ -98,6 +99,32 @@ struct SeamTruth {
 };
 const char* SeamTruthTypeName(SeamTruth::Type type);  // "butt", "fillet", "lap", "saddle"
 
+// Light that does not change over the frames of a scan: the ambient level
+// (overriding the rig's) and an optional point glow (a welding arc nearby):
+// irradiance glow_power * (reference_mm / d)^2 at distance d, in units of full
+// projector white (radiometry.reference_mm); shaded like the projector's
+// light (diffuse cosine and Blinn-Phong highlight), shadowed by the scene.
+struct Environment {
+  std::optional<double> ambient;  // fraction of full projector white; empty: the rig's
+  bool glow = false;
+  Eigen::Vector3d glow_position_mm = Eigen::Vector3d::Zero();  // robot frame
+  double glow_power = 0;
+};
+
+// One-bounce interreflection of the projector's light between surfaces,
+// sample counts per camera pixel (0 = that part off). The diffuse directions
+// are the same for every pixel (in the frame of its normal), drawn once from
+// the seed, so the diffuse indirect light varies smoothly over a surface; the
+// glossy ones are a stratified set jittered per pixel (from the seed and the
+// pixel), so a blurred mirror image shows no sharp ghost copies.
+struct Interreflection {
+  static constexpr int kMaxDiffuseSamples = 64, kMaxGlossySamples = 16;
+  int diffuse_samples = 0;  // cosine-weighted hemisphere directions
+  int glossy_samples = 0;   // directions in the specular lobe about the mirror direction
+  unsigned seed = 1;
+  bool on() const { return diffuse_samples > 0 || glossy_samples > 0; }
+};
+
 class Scene {
  public:
   static constexpr int kMaxSeams = 16;
@@ -114,6 +141,12 @@ class Scene {
   int seam_count() const { return seam_count_; }
   const SeamTruth& seam(int i) const { return seams_[i]; }
   bool has_gaps() const { return gap_count_ > 0; }
+  // kInvalidArgument for a negative ambient or glow power.
+  Status SetEnvironment(const Environment& environment);
+  const Environment& environment() const { return environment_; }
+  // kInvalidArgument for sample counts outside 0..kMax*Samples.
+  Status SetInterreflection(const Interreflection& interreflection);
+  const Interreflection& interreflection() const { return interreflection_; }
 
   // Nearest hit with t in (t_min, t_max); dir must be unit length.
   bool Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double t_min, double t_max,
@@ -128,6 +161,8 @@ class Scene {
   std::array<Primitive, limits::kMaxSceneObjects> objects_;
   std::array<Eigen::Isometry3d, limits::kMaxSceneObjects> inverse_;
   std::array<SeamTruth, kMaxSeams> seams_;
+  Environment environment_;
+  Interreflection interreflection_;
   int count_ = 0, seam_count_ = 0, gap_count_ = 0;
 };
 

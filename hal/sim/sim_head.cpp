@@ -40,28 +40,41 @@ void GaussianBlur(ImageView<float> img, ImageView<float> tmp, double sigma) {
   }
 }
 
-// Which face of a primitive a local hit point lies on (see Truth::face).
-int FaceOf(const Primitive& prim, const Eigen::Vector3d& local) {
-  if (prim.type == Primitive::Type::kBox) {
-    int best = 0;
-    double best_d = 1e300;
-    for (int a = 0; a < 3; ++a)
-      for (int sgn = 0; sgn < 2; ++sgn) {
-        const double d = std::abs(local[a] - (sgn ? 0.5 : -0.5) * prim.size[a]);
-        if (d < best_d) {
-          best_d = d;
-          best = 2 * a + sgn;
-        }
-      }
-    return best;
+// Bilinear lookup of a projector image (pw x ph floats) at (u, v), inside the image.
+inline float Bilinear(const float* img, int pw, int ph, float u, float v) {
+  const int x0 = std::min(static_cast<int>(u), pw - 2);
+  const int y0 = std::min(static_cast<int>(v), ph - 2);
+  const float ax = u - x0, ay = v - y0;
+  const float* p0 = img + static_cast<std::size_t>(y0) * pw + x0;
+  const float* p1 = p0 + pw;
+  return (1 - ay) * ((1 - ax) * p0[0] + ax * p0[1]) + ay * ((1 - ax) * p1[0] + ax * p1[1]);
+}
+
+// Base-2 radical inverse of i (van der Corput), in [0, 1).
+double RadicalInverse2(std::uint32_t i) {
+  double inv = 0, f = 0.5;
+  for (; i; i >>= 1, f *= 0.5)
+    if (i & 1) inv += f;
+  return inv;
+}
+
+// n stratified points of [0, 1)^2 (a Hammersley set) shifted modulo 1 by a
+// random offset drawn from rng (Cranley-Patterson rotation).
+template <std::size_t N>
+void StratifiedSamples(int n, Lcg& rng, std::array<Eigen::Vector2d, N>* out) {
+  const double sx = (rng.Next() >> 8) / 16777216.0, sy = (rng.Next() >> 8) / 16777216.0;
+  for (int k = 0; k < n; ++k) {
+    const double a = (k + 0.5) / n + sx, b = RadicalInverse2(static_cast<std::uint32_t>(k)) + sy;
+    (*out)[k] = {a - std::floor(a), b - std::floor(b)};
   }
-  if (prim.type == Primitive::Type::kCylinder) {
-    const double half = 0.5 * prim.size.z();
-    const double radial = std::hypot(local.x(), local.y());
-    if (std::abs(radial - prim.size.x()) <= std::abs(std::abs(local.z()) - half)) return 0;
-    return local.z() < 0 ? 1 : 2;
-  }
-  return 0;
+}
+
+bool SameLens(const TrueLens& a, const TrueLens& b) {
+  const CameraModel &m = a.model, &n = b.model;
+  const ExtraDistortion &e = a.extra, &f = b.extra;
+  return m.fx == n.fx && m.fy == n.fy && m.cx == n.cx && m.cy == n.cy && m.k1 == n.k1 && m.k2 == n.k2 &&
+         m.p1 == n.p1 && m.p2 == n.p2 && m.k3 == n.k3 && m.width == n.width && m.height == n.height &&
+         e.k4 == f.k4 && e.s1 == f.s1 && e.s2 == f.s2 && e.s3 == f.s3 && e.s4 == f.s4;
 }
 
 }  // namespace
@@ -89,8 +102,9 @@ Status SimProjector::DoWaitReady(hal::TimeNs) {
 Status SimProjector::DoLoadPatterns(std::span<const Gray8> patterns) {
   if (!head_.configured_) return Status::Error(Code::kFailedPrecondition, "sim projector: not configured");
   const ProjectorModel& pm = head_.rig_.projector;
+  const SimHead::BlurLevels& levels = head_.proj_blur_;
   const int n = static_cast<int>(patterns.size());
-  head_.proj_images_ = std::make_unique<Image<float>[]>(n + 1);
+  head_.proj_images_ = std::make_unique<Image<float>[]>((n + 1) * levels.count);
   Image<float> tmp;
   tmp.Allocate(pm.width, pm.height);
   float lut[256];
@@ -103,8 +117,18 @@ Status SimProjector::DoLoadPatterns(std::span<const Gray8> patterns) {
       float* d = img.view().row(y);
       for (int x = 0; x < pm.width; ++x) d[x] = i < n ? lut[patterns[i].row(y)[x]] : lut[255];
     }
-    GaussianBlur(img.view(), tmp.view(), pm.blur_sigma_px);
+    GaussianBlur(img.view(), tmp.view(), levels.sigma[0]);
+    // Defocus: each further level blurs the one before by the sigma still missing.
+    for (int l = 1; l < levels.count; ++l) {
+      const Image<float>& prev = head_.proj_images_[(l - 1) * (n + 1) + i];
+      Image<float>& next = head_.proj_images_[l * (n + 1) + i];
+      next.Allocate(pm.width, pm.height);
+      std::memcpy(next.data(), prev.data(), prev.size() * sizeof(float));
+      const double a = levels.sigma[l - 1], b = levels.sigma[l];
+      GaussianBlur(next.view(), tmp.view(), std::sqrt(b * b - a * a));
+    }
   }
+  head_.loaded_blur_ = levels;
   head_.pattern_count_ = n;
   return Status::Ok();
 }
@@ -195,35 +219,63 @@ Status SimHead::Configure(const RigConfig& rig, const Scene& scene) {
       rig.projector.height <= 0 || rig.projector.height > limits::kMaxProjectorHeight)
     return Status::Error(Code::kOutOfRange, "sim rig: projector size %dx%d", rig.projector.width,
                          rig.projector.height);
+  for (const Defocus* d : {&rig.projector.defocus, &rig.radiometry.defocus})
+    if (d->on() && !(d->focus_mm > 0))
+      return Status::Error(Code::kInvalidArgument, "sim rig: defocus without a positive focus_mm (%g)",
+                           d->focus_mm);
   rig_ = rig;
   scene_ = scene;
   robot_from_cam_[0] = rig.robot_from_head * rig.head_from_left;
   robot_from_cam_[1] = rig.robot_from_head * rig.head_from_right;
   proj_from_robot_ = (rig.robot_from_head * rig.head_from_projector).inverse();
   proj_centre_ = (rig.robot_from_head * rig.head_from_projector).translation();
+  const Interreflection& ir = scene.interreflection();
+  Lcg rng(0x5EED5EEDu ^ (ir.seed * 2654435761u));
+  StratifiedSamples(ir.diffuse_samples, rng, &diffuse_samples_);
+  StratifiedSamples(ir.glossy_samples, rng, &glossy_samples_);
   const int w = rig.left.width, h = rig.left.height;
   for (int c = 0; c < 2; ++c) {
     CameraGeom& g = geom_[c];
-    const CameraModel& m = c == 0 ? rig.left : rig.right;
+    const TrueLens lens = rig.lens(c);
     const std::size_t n = static_cast<std::size_t>(w) * h;
     if (!g.px || g.depth.width() != w || g.depth.height() != h) g.px = std::make_unique<PixelGeom[]>(n);
     g.depth.Allocate(w, h);
-    const bool same = g.rays && g.model.fx == m.fx && g.model.fy == m.fy && g.model.cx == m.cx &&
-                      g.model.cy == m.cy && g.model.k1 == m.k1 && g.model.k2 == m.k2 && g.model.p1 == m.p1 &&
-                      g.model.p2 == m.p2 && g.model.k3 == m.k3 && g.model.width == m.width &&
-                      g.model.height == m.height;
-    if (!same) {  // undistorting every pixel is the slow part: do it once per camera model
+    if (!g.rays || !SameLens(g.lens, lens)) {  // undistorting every pixel is the slow part: once per lens
       g.rays = std::make_unique<Eigen::Vector3f[]>(n);
       for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x)
-          g.rays[static_cast<std::size_t>(y) * w + x] = m.Ray({double(x), double(y)}).cast<float>();
-      g.model = m;
+          g.rays[static_cast<std::size_t>(y) * w + x] = lens.Ray({double(x), double(y)}).cast<float>();
+      g.lens = lens;
+    }
+    // The optional effects' per-pixel tables, released when off.
+    g.proj_level = Image<float>();
+    g.cam_level = Image<float>();
+    if (rig.projector.defocus.on()) g.proj_level.Allocate(w, h);
+    if (rig.radiometry.defocus.on()) g.cam_level.Allocate(w, h);
+    if (ir.on()) {
+      g.tap_start = std::make_unique<std::uint32_t[]>(n + 1);
+    } else {
+      g.tap_start.reset();
+      std::vector<Tap>().swap(g.taps);
     }
     TraceCamera(c);
+  }
+  ChooseBlurLevels();
+  if (proj_images_ && !(loaded_blur_ == proj_blur_)) {
+    // Patterns blurred for other projector levels: gone, to be loaded again.
+    proj_images_.reset();
+    pattern_count_ = 0;
+    selected_ = hal::Illumination::kDark;
   }
   for (int c = 0; c < 2; ++c) {
     render_[c].Allocate(w, h);
     blur_tmp_[c].Allocate(w, h);
+    for (int l = 0; l + 1 < kMaxBlurLevels; ++l) {
+      if (l + 1 < cam_blur_.count)
+        cam_levels_[c][l].Allocate(w, h);
+      else
+        cam_levels_[c][l] = Image<float>();
+    }
   }
   for (Slot& s : slots_) {
     s.left.Allocate(w, h);
@@ -246,147 +298,129 @@ Status SimHead::Configure(const RigConfig& rig, const Scene& scene) {
   return Status::Ok();
 }
 
-bool SimHead::Lit(const Eigen::Vector3d& p, const Eigen::Vector3d& n, double* cos_i, double* dist,
-                  Eigen::Vector2d* uv) const {
-  const Eigen::Vector3d q = proj_from_robot_ * p;
-  if (q.z() <= 1e-6) return false;
-  const ProjectorModel& pm = rig_.projector;
-  const double u = pm.fx * q.x() / q.z() + pm.cx, v = pm.fy * q.y() / q.z() + pm.cy;
-  if (u < 0 || v < 0 || u > pm.width - 1 || v > pm.height - 1) return false;
-  const Eigen::Vector3d c = proj_centre_;
-  const Eigen::Vector3d to_p = p - c;
-  const double d = to_p.norm();
-  const Eigen::Vector3d dir = to_p / d;
-  const double ci = -n.dot(dir);
-  if (ci <= 0) return false;
-  if (scene_.Intersect(c, dir, 1e-6, d - 1e-3 - 1e-7 * d, nullptr)) return false;  // shadow
-  *cos_i = ci;
-  *dist = d;
-  *uv = {u, v};
-  return true;
+SimHead::BlurLevels SimHead::BlurLevels::Spanning(double lo, double hi) {
+  constexpr double kStepPx = 0.5;  // sigma between neighbouring levels, at most (up to kMaxBlurLevels)
+  BlurLevels b;
+  b.sigma[0] = lo;
+  if (!(hi - lo > 0.05)) return b;
+  b.count = std::clamp(1 + static_cast<int>(std::ceil((hi - lo) / kStepPx)), 2, kMaxBlurLevels);
+  for (int l = 1; l < b.count; ++l) b.sigma[l] = lo + l * (hi - lo) / (b.count - 1);
+  return b;
 }
 
-void SimHead::TraceCamera(int cam) {
-  const CameraModel& m = cam == 0 ? rig_.left : rig_.right;
-  const Eigen::Isometry3d& T = robot_from_cam_[cam];
-  const Eigen::Vector3d origin = T.translation();
-  const Radiometry& rad = rig_.radiometry;
-  // Radiance coefficients of a surface point hit along dir with the given
-  // albedo; false when the projector does not light it.
-  const auto shade = [&](const Eigen::Vector3d& dir, const Hit& hit, double albedo, double* k_proj,
-                         Eigen::Vector2d* uv) {
-    const Material& mat = scene_.object(hit.object).material;
-    const Eigen::Vector3d p = origin + hit.t * dir;
-    double cos_i = 0, dist = 0;
-    if (!Lit(p, hit.normal, &cos_i, &dist, uv)) return false;
-    const double falloff = (rad.reference_mm * rad.reference_mm) / (dist * dist);
-    const Eigen::Vector3d l = (proj_centre_ - p).normalized();
-    const Eigen::Vector3d v = -dir;
-    const Eigen::Vector3d hv = (l + v).normalized();
-    const double spec = std::pow(std::max(0.0, hit.normal.dot(hv)), mat.shininess);
-    *k_proj = falloff * (albedo * cos_i + mat.specular * spec);
-    return true;
-  };
-  for (int y = 0; y < m.height; ++y) {
-    for (int x = 0; x < m.width; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * m.width + x;
-      PixelGeom& g = geom_[cam].px[i];
-      g = {-1.f, -1.f, 0.f, 0.f};
-      geom_[cam].depth.view().at(x, y) = 0.f;
-      const Eigen::Vector3d ray = geom_[cam].rays[i].cast<double>();
-      const Eigen::Vector3d dir = (T.linear() * ray).normalized();
-      Hit hit;
-      const bool found = scene_.Intersect(origin, dir, 1e-6, 1e6, &hit);
-      if (found) geom_[cam].depth.view().at(x, y) = static_cast<float>(hit.t / ray.norm());
-      const Eigen::Vector3d rx =
-          (x + 1 < m.width ? geom_[cam].rays[i + 1] : geom_[cam].rays[i]).cast<double>() - ray;
-      const Eigen::Vector3d ry =
-          (y + 1 < m.height ? geom_[cam].rays[i + m.width] : geom_[cam].rays[i]).cast<double>() - ray;
-      // Near the edge of a gap (a seam a few px wide) the pixel integrates
-      // 4x4 sub-pixel rays: some see the plate, some what lies behind. The
-      // projector coordinate is the lit rays' mean weighted by their share.
-      if (scene_.has_gaps() &&
-          scene_.NearGap(origin, dir, found ? hit.t : 1e6, 2.0 * std::max(rx.norm(), ry.norm()))) {
-        double amb = 0, proj = 0;
-        Eigen::Vector2d uv_sum = Eigen::Vector2d::Zero();
-        for (int sy = 0; sy < 4; ++sy)
-          for (int sx = 0; sx < 4; ++sx) {
-            const Eigen::Vector3d sub = ray + ((sx + 0.5) / 4 - 0.5) * rx + ((sy + 0.5) / 4 - 0.5) * ry;
-            const Eigen::Vector3d sd = (T.linear() * sub).normalized();
-            Hit sh;
-            if (!scene_.Intersect(origin, sd, 1e-6, 1e6, &sh)) continue;
-            const double albedo = scene_.object(sh.object).material.AlbedoAt(sh.local);
-            amb += albedo * rad.ambient;
-            double k = 0;
-            Eigen::Vector2d uv;
-            if (!shade(sd, sh, albedo, &k, &uv)) continue;
-            proj += k;
-            uv_sum += k * uv;
-          }
-        g.k_amb = static_cast<float>(amb / 16);
-        if (proj > 0) {
-          g.u = static_cast<float>(uv_sum.x() / proj);
-          g.v = static_cast<float>(uv_sum.y() / proj);
-          g.k_proj = static_cast<float>(proj / 16);
-        }
-        continue;
-      }
-      if (!found) continue;
-      const Material& mat = scene_.object(hit.object).material;
-      double albedo = mat.albedo;
-      if (mat.checker_mm > 0) {
-        // Printed texture: average the albedo over 4x4 sub-pixel rays, as the
-        // pixel integrates light over its area.
-        const Eigen::Isometry3d inv = scene_.object(hit.object).pose.inverse();
-        double sum = 0;
-        for (int sy = 0; sy < 4; ++sy)
-          for (int sx = 0; sx < 4; ++sx) {
-            const Eigen::Vector3d sub = ray + ((sx + 0.5) / 4 - 0.5) * rx + ((sy + 0.5) / 4 - 0.5) * ry;
-            const Eigen::Vector3d o = inv * origin, d = inv.linear() * (T.linear() * sub);
-            const double t = -o.z() / d.z();  // plane z = 0 in its own frame
-            sum += mat.AlbedoAt(o + t * d);
-          }
-        albedo = sum / 16;
-      }
-      g.k_amb = static_cast<float>(albedo * rad.ambient);
-      double k = 0;
-      Eigen::Vector2d uv;
-      if (!shade(dir, hit, albedo, &k, &uv)) continue;
-      g.u = static_cast<float>(uv.x());
-      g.v = static_cast<float>(uv.y());
-      g.k_proj = static_cast<float>(k);
+float SimHead::BlurLevels::Coordinate(double s) const {
+  if (count == 1) return 0.f;
+  s = std::clamp(s, sigma[0], sigma[count - 1]);
+  int l = 0;
+  while (l < count - 2 && s > sigma[l + 1]) ++l;
+  const double a = sigma[l] * sigma[l], b = sigma[l + 1] * sigma[l + 1];
+  return static_cast<float>(l + (s * s - a) / (b - a));
+}
+
+void SimHead::ChooseBlurLevels() {
+  const auto choose = [&](const Defocus& d, double sigma0, bool with_taps, Image<float> CameraGeom::*table) {
+    if (!d.on()) {
+      BlurLevels b;
+      b.sigma[0] = sigma0;
+      return b;
     }
-  }
+    double lo = INFINITY, hi = -INFINITY;
+    const auto extend = [&](float s) {
+      if (s < 0) return;  // not looked up
+      lo = std::min<double>(lo, s);
+      hi = std::max<double>(hi, s);
+    };
+    for (const CameraGeom& g : geom_) {
+      const Image<float>& t = g.*table;
+      for (std::size_t i = 0; i < t.size(); ++i) extend(t.data()[i]);
+      if (with_taps)
+        for (const Tap& tap : g.taps) extend(tap.level);
+    }
+    if (lo > hi) lo = hi = sigma0;  // nothing lit or hit
+    const BlurLevels b = BlurLevels::Spanning(lo, hi);
+    for (CameraGeom& g : geom_) {
+      Image<float>& t = g.*table;
+      for (std::size_t i = 0; i < t.size(); ++i) t.data()[i] = b.Coordinate(std::max(0.f, t.data()[i]));
+      if (with_taps)
+        for (Tap& tap : g.taps) tap.level = b.Coordinate(tap.level);
+    }
+    return b;
+  };
+  proj_blur_ = choose(rig_.projector.defocus, rig_.projector.blur_sigma_px, true, &CameraGeom::proj_level);
+  cam_blur_ = choose(rig_.radiometry.defocus, rig_.radiometry.blur_sigma_px, false, &CameraGeom::cam_level);
+}
+
+SimHead::Effects SimHead::effects() const {
+  Effects e;
+  e.taps = geom_[0].taps.size() + geom_[1].taps.size();
+  e.glow = scene_.environment().glow;
+  e.ambient_override = scene_.environment().ambient.has_value();
+  e.projector_blur_levels = proj_blur_.count;
+  e.camera_blur_levels = cam_blur_.count;
+  e.lens_beyond_model = rig_.left_extra.any() || rig_.right_extra.any();
+  return e;
 }
 
 void SimHead::Render(int cam, std::uint32_t seq, MutableGray8 out) {
   const Radiometry& rad = rig_.radiometry;
   const int w = rig_.left.width, h = rig_.left.height;
-  const Image<float>* src = nullptr;
-  if (selected_ == hal::Illumination::kPattern) src = &proj_images_[selected_index_];
-  if (selected_ == hal::Illumination::kUniform) src = &proj_images_[pattern_count_];
+  // The selected projector image at each blur level (none: dark).
+  int image = -1;
+  if (selected_ == hal::Illumination::kPattern) image = selected_index_;
+  if (selected_ == hal::Illumination::kUniform) image = pattern_count_;
+  const int levels = proj_blur_.count;
+  const float* src[kMaxBlurLevels] = {};
+  if (image >= 0)
+    for (int l = 0; l < levels; ++l) src[l] = proj_images_[l * (pattern_count_ + 1) + image].data();
+  const int pw = rig_.projector.width, ph = rig_.projector.height;
+  // Projector radiance at (u, v), level coordinate `level` (projector defocus).
+  const auto projected = [&](float u, float v, float level) {
+    if (levels == 1) return Bilinear(src[0], pw, ph, u, v);
+    const int l = std::min(static_cast<int>(level), levels - 2);
+    const float f = level - l;
+    return (1 - f) * Bilinear(src[l], pw, ph, u, v) + f * Bilinear(src[l + 1], pw, ph, u, v);
+  };
   const float gain = static_cast<float>(rad.gain_dn);
   const float dark = static_cast<float>(rad.dark_dn);
   ImageView<float> img = render_[cam].view();
-  const PixelGeom* g = geom_[cam].px.get();
-  const int pw = rig_.projector.width, ph = rig_.projector.height;
+  const CameraGeom& geom = geom_[cam];
+  const PixelGeom* g = geom.px.get();
+  const float* proj_level = levels > 1 ? geom.proj_level.data() : nullptr;
+  const Tap* taps = geom.taps.data();
+  const std::uint32_t* tap_start = geom.tap_start.get();
   for (int y = 0; y < h; ++y) {
     float* r = img.row(y);
     for (int x = 0; x < w; ++x, ++g) {
+      const std::size_t i = static_cast<std::size_t>(y) * w + x;
       float radiance = g->k_amb;
-      if (src && g->u >= 0) {
-        const int x0 = std::min(static_cast<int>(g->u), pw - 2);
-        const int y0 = std::min(static_cast<int>(g->v), ph - 2);
-        const float ax = g->u - x0, ay = g->v - y0;
-        const float* p0 = src->data() + static_cast<std::size_t>(y0) * pw + x0;
-        const float* p1 = p0 + pw;
-        const float e = (1 - ay) * ((1 - ax) * p0[0] + ax * p0[1]) + ay * ((1 - ax) * p1[0] + ax * p1[1]);
-        radiance += g->k_proj * e;
+      if (image >= 0) {
+        if (g->u >= 0) radiance += g->k_proj * projected(g->u, g->v, proj_level ? proj_level[i] : 0.f);
+        if (tap_start)
+          for (std::uint32_t k = tap_start[i]; k < tap_start[i + 1]; ++k)
+            radiance += taps[k].weight * projected(taps[k].u, taps[k].v, taps[k].level);
       }
       r[x] = gain * radiance + dark;
     }
   }
-  GaussianBlur(img, blur_tmp_[cam].view(), rad.blur_sigma_px);
+  GaussianBlur(img, blur_tmp_[cam].view(), cam_blur_.sigma[0]);
+  if (cam_blur_.count > 1) {
+    // Camera defocus: further levels, each the one before blurred by the sigma
+    // still missing; then every pixel mixes its two levels.
+    const float* level[kMaxBlurLevels] = {img.data};
+    for (int l = 1; l < cam_blur_.count; ++l) {
+      Image<float>& next = cam_levels_[cam][l - 1];
+      std::memcpy(next.data(), level[l - 1], next.size() * sizeof(float));
+      const double a = cam_blur_.sigma[l - 1], b = cam_blur_.sigma[l];
+      GaussianBlur(next.view(), blur_tmp_[cam].view(), std::sqrt(b * b - a * a));
+      level[l] = next.data();
+    }
+    const float* coord = geom.cam_level.data();
+    for (std::size_t i = 0, n = img.size(); i < n; ++i) {
+      const int l = std::min(static_cast<int>(coord[i]), cam_blur_.count - 2);
+      const float f = coord[i] - l;
+      img.data[i] = (1 - f) * level[l][i] + f * level[l + 1][i];
+    }
+  }
   std::uint32_t s = 0x2545F491u ^ (rig_.noise_seed * 2654435761u) ^ (seq * 40503u + cam * 977u + 1u);
   if (s == 0) s = 1;
   const float read2 = static_cast<float>(rad.read_noise_dn * rad.read_noise_dn);
@@ -442,36 +476,6 @@ void SimHead::Expose() {
   s.info.timestamp_ns = static_cast<std::uint64_t>(seq * rig_.radiometry.frame_period_ms * 1e6);
   queue_[(queue_head_ + queue_size_) % kQueueDepth] = slot;
   ++queue_size_;
-}
-
-SimHead::Truth SimHead::TraceLeftRay(const Eigen::Vector3d& dir_left) const {
-  Truth t;
-  const Eigen::Isometry3d& T = robot_from_cam_[0];
-  const Eigen::Vector3d origin = T.translation();
-  const Eigen::Vector3d dir = (T.linear() * dir_left).normalized();
-  Hit hit;
-  if (!scene_.Intersect(origin, dir, 1e-6, 1e6, &hit)) return t;
-  const Eigen::Vector3d p = origin + hit.t * dir;
-  t.hit = true;
-  t.point_left = T.inverse() * p;
-  t.normal = hit.normal;
-  t.object = hit.object;
-  t.face = FaceOf(scene_.object(hit.object), hit.local);
-  double ci, d;
-  Eigen::Vector2d uv;
-  t.lit = Lit(p, hit.normal, &ci, &d, &uv);
-  // Right camera: inside its image, facing it, and nothing in between.
-  const Eigen::Vector3d pr = robot_from_cam_[1].inverse() * p;
-  if (pr.z() > 0) {
-    const Eigen::Vector2d px = rig_.right.Project(pr);
-    const Eigen::Vector3d c = robot_from_cam_[1].translation();
-    const double dist = (p - c).norm();
-    const Eigen::Vector3d rd = (p - c) / dist;
-    t.seen_by_right = px.x() >= 0 && px.y() >= 0 && px.x() <= rig_.right.width - 1 &&
-                      px.y() <= rig_.right.height - 1 && hit.normal.dot(rd) < 0 &&
-                      !scene_.Intersect(c, rd, 1e-6, dist - 1e-3 - 1e-7 * dist, nullptr);
-  }
-  return t;
 }
 
 }  // namespace seamhead::sim

@@ -30,6 +30,70 @@ Result<CameraModel> ReadCamera(const YamlNode& n, int width, int height) {
   return c;
 }
 
+// The optional `extra_dist:` of a camera: the true lens's terms beyond the 5-coefficient model.
+Result<sim::ExtraDistortion> ReadExtraDistortion(const YamlNode& cam) {
+  sim::ExtraDistortion e;
+  if (!cam.Has("extra_dist")) return e;
+  SH_ASSIGN_OR_RETURN(YamlNode n, cam.Child("extra_dist"));
+  if (!n.IsMap()) return n.Error(nullptr, "must be a mapping of k4, s1, s2, s3, s4");
+  SH_ASSIGN_OR_RETURN(e.k4, n.Number("k4", 0.0));
+  SH_ASSIGN_OR_RETURN(e.s1, n.Number("s1", 0.0));
+  SH_ASSIGN_OR_RETURN(e.s2, n.Number("s2", 0.0));
+  SH_ASSIGN_OR_RETURN(e.s3, n.Number("s3", 0.0));
+  SH_ASSIGN_OR_RETURN(e.s4, n.Number("s4", 0.0));
+  return e;
+}
+
+// `focus_mm` and `defocus_px_mm` of the projector or the camera (radiometry).
+Result<sim::Defocus> ReadDefocus(const YamlNode& n) {
+  sim::Defocus d;
+  SH_ASSIGN_OR_RETURN(d.defocus_px_mm, n.Number("defocus_px_mm", 0.0));
+  SH_ASSIGN_OR_RETURN(d.focus_mm, n.Number("focus_mm", 0.0));
+  if (d.defocus_px_mm < 0) return n.Error("defocus_px_mm", "must not be negative");
+  if (d.on() && !(d.focus_mm > 0)) return n.Error("focus_mm", "must be positive when defocus_px_mm is set");
+  return d;
+}
+
+// The optional top-level `environment:` of a scene (sim::Environment).
+Result<sim::Environment> ReadEnvironment(const YamlNode& root) {
+  sim::Environment e;
+  if (!root.Has("environment")) return e;
+  SH_ASSIGN_OR_RETURN(YamlNode n, root.Child("environment"));
+  if (!n.IsMap()) return n.Error(nullptr, "must be a mapping of ambient, glow");
+  if (n.Has("ambient")) {
+    SH_ASSIGN_OR_RETURN(e.ambient, n.Number("ambient"));
+    if (!(*e.ambient >= 0)) return n.Error("ambient", "must not be negative");
+  }
+  if (n.Has("glow")) {
+    SH_ASSIGN_OR_RETURN(YamlNode g, n.Child("glow"));
+    SH_ASSIGN_OR_RETURN(std::vector<double> p, g.Numbers("position_mm", 3));
+    SH_ASSIGN_OR_RETURN(e.glow_power, g.Number("power"));
+    if (!(e.glow_power >= 0)) return g.Error("power", "must not be negative");
+    e.glow = true;
+    e.glow_position_mm = Eigen::Vector3d(p[0], p[1], p[2]);
+  }
+  return e;
+}
+
+// The optional top-level `interreflection:` of a scene (sim::Interreflection).
+Result<sim::Interreflection> ReadInterreflection(const YamlNode& root) {
+  sim::Interreflection r;
+  if (!root.Has("interreflection")) return r;
+  SH_ASSIGN_OR_RETURN(YamlNode n, root.Child("interreflection"));
+  if (!n.IsMap()) return n.Error(nullptr, "must be a mapping of diffuse_samples, glossy_samples, seed");
+  SH_ASSIGN_OR_RETURN(r.diffuse_samples, n.Integer("diffuse_samples", 0));
+  SH_ASSIGN_OR_RETURN(r.glossy_samples, n.Integer("glossy_samples", 0));
+  SH_ASSIGN_OR_RETURN(int seed, n.Integer("seed", 1));
+  if (r.diffuse_samples < 0 || r.diffuse_samples > sim::Interreflection::kMaxDiffuseSamples)
+    return n.Error("diffuse_samples",
+                   ("must be within 0.." + std::to_string(sim::Interreflection::kMaxDiffuseSamples)).c_str());
+  if (r.glossy_samples < 0 || r.glossy_samples > sim::Interreflection::kMaxGlossySamples)
+    return n.Error("glossy_samples",
+                   ("must be within 0.." + std::to_string(sim::Interreflection::kMaxGlossySamples)).c_str());
+  r.seed = static_cast<unsigned>(seed);
+  return r;
+}
+
 Result<sim::Material> ReadMaterial(const YamlNode& obj) {
   sim::Material m;
   if (!obj.Has("material")) return m;
@@ -162,6 +226,8 @@ Result<sim::RigConfig> LoadRig(const std::string& path) {
   SH_ASSIGN_OR_RETURN(YamlNode r, cams.Child("right"));
   SH_ASSIGN_OR_RETURN(rig.left, ReadCamera(l, w, h));
   SH_ASSIGN_OR_RETURN(rig.right, ReadCamera(r, w, h));
+  SH_ASSIGN_OR_RETURN(rig.left_extra, ReadExtraDistortion(l));
+  SH_ASSIGN_OR_RETURN(rig.right_extra, ReadExtraDistortion(r));
   SH_ASSIGN_OR_RETURN(double baseline, cams.Number("baseline_mm"));
   SH_ASSIGN_OR_RETURN(double verge, cams.Number("vergence_deg", 0.0));
   if (baseline <= 0) return cams.Error("baseline_mm", "must be positive");
@@ -186,6 +252,8 @@ Result<sim::RigConfig> LoadRig(const std::string& path) {
   SH_ASSIGN_OR_RETURN(pm.gamma, p.Number("gamma", pm.gamma));
   SH_ASSIGN_OR_RETURN(pm.blur_sigma_px, p.Number("blur_sigma_px", pm.blur_sigma_px));
   SH_ASSIGN_OR_RETURN(pm.black_level, p.Number("black_level", pm.black_level));
+  SH_ASSIGN_OR_RETURN(pm.defocus, ReadDefocus(p));
+  if (!(pm.gamma > 0)) return p.Error("gamma", "must be positive");
   if (pm.width < 16 || pm.height < 16 || pm.width > limits::kMaxProjectorWidth ||
       pm.height > limits::kMaxProjectorHeight)
     return p.Error("width", "gives a projector size outside 16..4096 px");
@@ -202,6 +270,7 @@ Result<sim::RigConfig> LoadRig(const std::string& path) {
     SH_ASSIGN_OR_RETURN(rd.electrons_per_dn, n.Number("electrons_per_dn", rd.electrons_per_dn));
     SH_ASSIGN_OR_RETURN(rd.blur_sigma_px, n.Number("blur_sigma_px", rd.blur_sigma_px));
     SH_ASSIGN_OR_RETURN(rd.frame_period_ms, n.Number("frame_period_ms", rd.frame_period_ms));
+    SH_ASSIGN_OR_RETURN(rd.defocus, ReadDefocus(n));
     if (rd.electrons_per_dn <= 0) return n.Error("electrons_per_dn", "must be positive");
   }
   SH_ASSIGN_OR_RETURN(YamlNode mount, root.Child("mount"));
@@ -274,6 +343,10 @@ Result<sim::Scene> LoadScene(const std::string& path) {
       SH_TRY(scene.AddSeam(s).WithContext("%s: ", path.c_str()));
     }
   }
+  SH_ASSIGN_OR_RETURN(const sim::Environment environment, ReadEnvironment(root));
+  SH_TRY(scene.SetEnvironment(environment).WithContext("%s: ", path.c_str()));
+  SH_ASSIGN_OR_RETURN(const sim::Interreflection interreflection, ReadInterreflection(root));
+  SH_TRY(scene.SetInterreflection(interreflection).WithContext("%s: ", path.c_str()));
   return scene;
 }
 

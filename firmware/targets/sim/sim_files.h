@@ -1,6 +1,6 @@
-// Files of the simulated head: the rig (optics, poses, radiometry) and the
-// scene (planes, boxes, cylinders, gaps, the true weld seams). Formats:
-// docs/config.md.
+// Files of the simulated head: the rig (optics, true lenses, poses,
+// radiometry, defocus) and the scene (planes, boxes, cylinders, gaps, the true
+// weld seams, environment light, interreflection). Formats: docs/config.md.
 #pragma once
 
 #include <string>
