@@ -1,8 +1,11 @@
 # Scan configuration: patterns, capture plan, matcher, working range.
 # Format: docs/config.md.
-patterns:
+patterns:                  # what the projector casts (docs/config.md); also scan-sinusoid.yaml, scan-random.yaml
+  type: sawtooth           # multi-level dual saw-tooth
   levels: 4                # dual saw-tooth levels: 2 frames each
-  coarsest_period_px: 128  # projector px; halves with each level
+  coarsest_period_px: 128  # projector px; halves with each level (period_ratio 2)
+  phase_offsets: false     # true staggers the levels' wraps: measured worse on the simulated scenes
+  image_px_per_projector_px: 1.45  # simulated rig: rectified fx 1635 / projector fx 1100 = 1.49; a real head: measure it
 capture:
   uniform: true            # one fully lit frame (seam detection, point colour)
   dark: true               # one frame with the projector off (ambient)

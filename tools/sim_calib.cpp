@@ -155,8 +155,11 @@ Result<ChainResult> RunRegistrationChain(const sim::RigConfig& rig, const Stereo
     StereoCalibration c = calib;
     c.robot_from_cam = res.registration.robot_from_cam.matrix();
     fw::ScanConfig sc = o.scan;
-    sc.near_mm = 480;
-    sc.far_mm = 760;
+    // Boards at 540..660 mm, tilted. No wider: 480..760 mm searched 194
+    // disparities, beyond the 180 px after which the default saw-tooth
+    // repeats on this rig (CheckPatternAlias).
+    sc.near_mm = 500;
+    sc.far_mm = 740;
     auto sys = std::make_unique<fw::SimTarget>();
     SH_TRY(sys->Configure(rig, scene, sc, &c).WithContext("scan pose %d: ", i + 1));
     fw::ScanReport rep;

@@ -31,10 +31,55 @@ Result<ScanConfig> ReadScanConfig(const YamlNode& root, const std::string& path)
   ScanConfig c;
   if (root.Has("patterns")) {
     SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("patterns"));
-    SH_ASSIGN_OR_RETURN(c.patterns.levels, p.Integer("levels", c.patterns.levels));
-    SH_ASSIGN_OR_RETURN(c.patterns.coarsest_period_px,
-                        p.Number("coarsest_period_px", c.patterns.coarsest_period_px));
-    if (Status s = ValidateSawtooth(c.patterns); !s.ok()) return s.WithContext("%s: ", path.c_str());
+    PatternConfig& pc = c.patterns;
+    if (p.Has("type")) {
+      SH_ASSIGN_OR_RETURN(std::string type, p.String("type"));
+      if (!ParsePatternType(type.c_str(), &pc.type))
+        return p.Error("type", "must be sawtooth, sinusoid or random");
+    }
+    SH_ASSIGN_OR_RETURN(pc.levels, p.Integer("levels", pc.levels));
+    SH_ASSIGN_OR_RETURN(pc.coarsest_period_px, p.Number("coarsest_period_px", pc.coarsest_period_px));
+    SH_ASSIGN_OR_RETURN(pc.period_ratio, p.Number("period_ratio", pc.period_ratio));
+    if (pc.levels < 1 || pc.levels > limits::kMaxPatternLevels)
+      return p.Error("levels", "must be within 1..10");
+    if (!(pc.period_ratio > 1)) return p.Error("period_ratio", "must be greater than 1");
+    // Saw-tooth phase offsets: true (staggered wraps), false (none) or one
+    // fraction of the level's period per level.
+    if (p.Has("phase_offsets")) {
+      SH_ASSIGN_OR_RETURN(YamlNode o, p.Child("phase_offsets"));
+      if (o.IsSequence()) {
+        SH_ASSIGN_OR_RETURN(std::vector<double> v, p.Numbers("phase_offsets", pc.levels));
+        for (int k = 0; k < pc.levels; ++k) {
+          if (!(v[k] >= 0 && v[k] < 1)) return p.Error("phase_offsets", "entries must be within [0, 1)");
+          pc.phase_offsets[k] = v[k];
+        }
+      } else {
+        SH_ASSIGN_OR_RETURN(bool staggered, p.Boolean("phase_offsets", false));
+        if (staggered) pc.phase_offsets = StaggeredPhaseOffsets(pc.levels, pc.period_ratio);
+      }
+    }
+    if (p.Has("periods_px")) {
+      SH_ASSIGN_OR_RETURN(YamlNode o, p.Child("periods_px"));
+      if (!o.IsSequence() || o.size() < 1 || o.size() > limits::kMaxPatternLevels)
+        return p.Error("periods_px", "must be a list of 1..10 periods (projector px)");
+      SH_ASSIGN_OR_RETURN(std::vector<double> v, p.Numbers("periods_px", o.size()));
+      for (int k = 0; k < o.size(); ++k) {
+        if (!(v[k] >= 4)) return p.Error("periods_px", "entries must be at least 4 px");
+        pc.periods_px[k] = v[k];
+      }
+      pc.num_periods = o.size();
+    }
+    SH_ASSIGN_OR_RETURN(pc.shifts, p.Integer("shifts", pc.shifts));
+    SH_ASSIGN_OR_RETURN(pc.amplitude_dn, p.Number("amplitude_dn", pc.amplitude_dn));
+    SH_ASSIGN_OR_RETURN(pc.frames, p.Integer("frames", pc.frames));
+    SH_ASSIGN_OR_RETURN(int seed, p.Integer("seed", static_cast<int>(pc.seed)));
+    if (seed < 0) return p.Error("seed", "must be 0 or positive");
+    pc.seed = static_cast<std::uint32_t>(seed);
+    SH_ASSIGN_OR_RETURN(pc.min_period_px, p.Number("min_period_px", pc.min_period_px));
+    SH_ASSIGN_OR_RETURN(pc.image_px_per_projector_px,
+                        p.Number("image_px_per_projector_px", pc.image_px_per_projector_px));
+    if (!(pc.image_px_per_projector_px > 0)) return p.Error("image_px_per_projector_px", "must be positive");
+    if (Status s = ValidatePatterns(pc); !s.ok()) return s.WithContext("%s: ", path.c_str());
   }
   if (root.Has("capture")) {
     SH_ASSIGN_OR_RETURN(YamlNode p, root.Child("capture"));

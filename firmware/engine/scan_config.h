@@ -31,7 +31,7 @@ struct FitUpConfig {
 };
 
 struct ScanConfig {
-  SawtoothConfig patterns;
+  PatternConfig patterns;
   bool capture_uniform = true;
   bool capture_dark = true;
   int frame_timeout_ms = 200;         // per frame: projector ready + exposure + delivery

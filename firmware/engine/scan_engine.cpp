@@ -22,14 +22,14 @@ void CopyImage(Gray8 src, MutableGray8 dst) {
 
 }  // namespace
 
-Status UploadPatterns(const SawtoothConfig& config, hal::Projector& projector) {
-  SH_TRY(ValidateSawtooth(config));
-  const int n = SawtoothFrameCount(config);
+Status UploadPatterns(const PatternConfig& config, hal::Projector& projector) {
+  SH_TRY(ValidatePatterns(config));
+  const int n = PatternFrameCount(config);
   std::unique_ptr<Image<std::uint8_t>[]> images = std::make_unique<Image<std::uint8_t>[]>(n);
   Gray8 views[limits::kMaxPatternFrames];
   for (int i = 0; i < n; ++i) {
     images[i].Allocate(projector.width(), projector.height());
-    SH_TRY(RenderSawtoothFrame(config, i, images[i].view()));
+    SH_TRY(RenderPatternFrame(config, i, images[i].view()));
     views[i] = images[i].view();
   }
   return projector.LoadPatterns({views, static_cast<std::size_t>(n)});
@@ -84,8 +84,8 @@ Status ScanEngine::Configure(const StereoCalibration& calib, const Rectification
   Eigen::Matrix4d cam_from_rect = Eigen::Matrix4d::Identity();
   cam_from_rect.topLeftCorner<3, 3>() = rect.R1.transpose();
   mount_from_rect_ = calib.robot_from_cam * cam_from_rect;
-  SH_TRY(pipeline_.Configure(rect, mount_from_rect_, w, h, plan.patterns(), config,
-                             executor_, devices_.clock));
+  SH_TRY(pipeline_.Configure(rect, mount_from_rect_, w, h, plan.patterns(), config, executor_, devices_.clock,
+                             devices.projector->width()));
   state_ = State::kIdle;
   return Status::Ok();
 }

@@ -118,8 +118,8 @@ class ScanEngine {
   Eigen::Matrix4d mount_from_rect_ = Eigen::Matrix4d::Identity();  // robot (or flange) <- rectified left
 };
 
-// Renders the saw-tooth sequence at the projector's size and stores it in
-// its pattern memory (configure time; allocates).
-Status UploadPatterns(const SawtoothConfig& patterns, hal::Projector& projector);
+// Renders the pattern sequence at the projector's size and stores it in its
+// pattern memory (configure time; allocates).
+Status UploadPatterns(const PatternConfig& patterns, hal::Projector& projector);
 
 }  // namespace seamhead::fw

@@ -27,7 +27,7 @@ Status DisparityRange(const Rectification& rect, double near_mm, double far_mm, 
 
 Status MeasurementPipeline::Configure(const Rectification& rect, const Eigen::Matrix4d& robot_from_rect,
                                       int w, int h, int pattern_frames, const ScanConfig& config,
-                                      Executor* executor, hal::Clock* clock) {
+                                      Executor* executor, hal::Clock* clock, int projector_width) {
   if (!executor || !clock)
     return Status::Error(Code::kInvalidArgument, "pipeline: needs an executor and a clock");
   config_ = config;
@@ -41,6 +41,8 @@ Status MeasurementPipeline::Configure(const Rectification& rect, const Eigen::Ma
   SH_TRY(ValidateWorkpieceConfig(config.workpiece));
   SssdConfig mc = config.matcher;
   SH_TRY(DisparityRange(rect, config.near_mm, config.far_mm, &mc.min_disparity, &mc.num_disparities));
+  SH_TRY(CheckPatternAlias(config.patterns, projector_width, mc.num_disparities, mc.window_radius,
+                           config.near_mm, config.far_mm));
   SH_TRY(matcher_.Configure(w, h, pattern_frames, mc, 4 * executor->concurrency()));
   disparity_.Allocate(w, h);
   SH_TRY(speckle_.Configure(w, h));

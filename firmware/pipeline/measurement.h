@@ -39,8 +39,11 @@ class MeasurementPipeline {
  public:
   // Images of width x height, `pattern_frames` pattern pairs per scan;
   // robot_from_rect maps the rectified left camera frame to the robot frame.
+  // Refuses a working range within which the patterns, cast by a projector
+  // `projector_width` px wide (0: unknown), repeat (CheckPatternAlias).
   Status Configure(const Rectification& rect, const Eigen::Matrix4d& robot_from_rect, int width, int height,
-                   int pattern_frames, const ScanConfig& config, Executor* executor, hal::Clock* clock);
+                   int pattern_frames, const ScanConfig& config, Executor* executor, hal::Clock* clock,
+                   int projector_width = 0);
   // left[t], right[t]: rectified pattern frames; gray: the rectified left
   // image whose intensity colours the points; gray_right: the right one
   // (uniformly lit frames: the seam features are found in both; empty: no

@@ -74,6 +74,82 @@ TEST(Config, WrongValuesNameTheKey) {
   EXPECT_TRUE(Contains(c.status().message(), "patterns.levels' is not an integer")) << c.status().message();
 }
 
+TEST(Config, PatternKeys) {
+  // The shipped alternatives to config/scan.yaml differ in `patterns:` only.
+  auto saw = fw::LoadScanConfig(kSrc + "/config/scan.yaml");
+  ASSERT_TRUE(saw.ok()) << saw.status().message();
+  EXPECT_EQ(saw->patterns.type, PatternType::kSawtooth);
+  EXPECT_EQ(PatternFrameCount(saw->patterns), 8);
+  EXPECT_EQ(saw->patterns.phase_offsets[1], 0);
+  EXPECT_DOUBLE_EQ(saw->patterns.image_px_per_projector_px, 1.45);
+  auto sin = fw::LoadScanConfig(kSrc + "/config/scan-sinusoid.yaml");
+  ASSERT_TRUE(sin.ok()) << sin.status().message();
+  EXPECT_EQ(sin->patterns.type, PatternType::kSinusoid);
+  EXPECT_EQ(PatternFrameCount(sin->patterns), 12);
+  EXPECT_DOUBLE_EQ(sin->patterns.periods_px[1], 37.3);
+  EXPECT_DOUBLE_EQ(sin->patterns.amplitude_dn, 95);
+  auto rnd = fw::LoadScanConfig(kSrc + "/config/scan-random.yaml");
+  ASSERT_TRUE(rnd.ok()) << rnd.status().message();
+  EXPECT_EQ(rnd->patterns.type, PatternType::kRandom);
+  EXPECT_EQ(PatternFrameCount(rnd->patterns), 12);
+  EXPECT_EQ(rnd->patterns.seed, 10u);
+  EXPECT_EQ(rnd->near_mm, saw->near_mm);
+  EXPECT_EQ(rnd->matcher.window_radius, saw->matcher.window_radius);
+
+  const std::string dir = test::TempDir("pattern_keys");
+  auto p =
+      test::WriteFile(dir, "a.yaml", "patterns:\n  levels: 3\n  period_ratio: 2.5\n  phase_offsets: true\n");
+  auto c = fw::LoadScanConfig(p);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->patterns.type, PatternType::kSawtooth) << "the default type";
+  EXPECT_DOUBLE_EQ(c->patterns.phase_offsets[1], 0.5);
+  EXPECT_EQ(c->patterns.phase_offsets, StaggeredPhaseOffsets(3, 2.5));
+  p = test::WriteFile(dir, "b.yaml", "patterns:\n  phase_offsets: [0, 0.25, 0.5, 0.75]\n");
+  c = fw::LoadScanConfig(p);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_DOUBLE_EQ(c->patterns.phase_offsets[3], 0.75);
+  p = test::WriteFile(dir, "c.yaml", "patterns:\n  type: sinusoid\n  levels: 2\n  shifts: 3\n");
+  c = fw::LoadScanConfig(p);
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(PatternFrameCount(c->patterns), 6) << "periods from levels, coarsest and ratio";
+
+  // Bad values: the file, the key and (where it is the key's own) the line.
+  const struct {
+    const char* yaml;
+    const char* expect;
+  } bad[] = {
+      {"patterns:\n  type: zigzag\n", ":2: key 'patterns.type' must be sawtooth, sinusoid or random"},
+      {"patterns:\n  levels: 0\n", ":2: key 'patterns.levels' must be within 1..10"},
+      {"patterns:\n  period_ratio: 1\n", "key 'patterns.period_ratio' must be greater than 1"},
+      {"patterns:\n  phase_offsets: [0, 0.5]\n", "key 'patterns.phase_offsets' must be a list of 4 numbers"},
+      {"patterns:\n  phase_offsets: [0, 0.5, 1.5, 0]\n",
+       "key 'patterns.phase_offsets' entries must be within [0, 1)"},
+      {"patterns:\n  phase_offsets: maybe\n", "key 'patterns.phase_offsets' is not true/false"},
+      {"patterns:\n  type: sinusoid\n  periods_px: [128, 2]\n",
+       "key 'patterns.periods_px' entries must be at least 4 px"},
+      {"patterns:\n  type: sinusoid\n  periods_px: 128\n",
+       "key 'patterns.periods_px' must be a list of 1..10 periods"},
+      {"patterns:\n  type: sinusoid\n  shifts: 2\n", "patterns.shifts = 2, need 3 or more"},
+      {"patterns:\n  type: sinusoid\n  amplitude_dn: 200\n",
+       "patterns.amplitude_dn = 200, must be within 1..127.5"},
+      {"patterns:\n  type: sinusoid\n  levels: 9\n  period_ratio: 1.2\n",
+       "patterns.shifts = 4 x 9 periods gives 36 frames"},
+      {"patterns:\n  type: random\n  frames: 40\n", "patterns.frames = 40, must be 2..32"},
+      {"patterns:\n  type: random\n  min_period_px: 2\n", "patterns.min_period_px = 2"},
+      {"patterns:\n  seed: -3\n", "key 'patterns.seed' must be 0 or positive"},
+      {"patterns:\n  image_px_per_projector_px: 0\n",
+       "key 'patterns.image_px_per_projector_px' must be positive"},
+  };
+  int i = 0;
+  for (const auto& b : bad) {
+    p = test::WriteFile(dir, "bad" + std::to_string(i++) + ".yaml", b.yaml);
+    c = fw::LoadScanConfig(p);
+    ASSERT_FALSE(c.ok()) << b.yaml;
+    EXPECT_TRUE(Contains(c.status().message(), p)) << c.status().message();
+    EXPECT_TRUE(Contains(c.status().message(), b.expect)) << c.status().message();
+  }
+}
+
 TEST(Calibration, RoundTripsAndOpenCvReadsIt) {
   auto rig = fw::LoadRig(kSrc + "/config/rig.yaml");
   ASSERT_TRUE(rig.ok());

@@ -115,6 +115,35 @@ TEST(ScanEngine, SelectsWaitsReadyPulsesThenTakesEachFrameInOrder) {
   EXPECT_EQ(f.camera.starts(), 1);
 }
 
+TEST(ScanEngine, UploadsAndScansEveryPatternType) {
+  for (PatternType type : {PatternType::kSawtooth, PatternType::kSinusoid, PatternType::kRandom}) {
+    Fixture f;
+    f.config.patterns.type = type;
+    if (type == PatternType::kSinusoid) f.config.patterns.levels = 3;  // 3 periods x 4 shifts
+    const int n = PatternFrameCount(f.config.patterns);
+    f.plan = fw::MakeFramePlan(n, true, true);
+    const Status s = f.Configure();
+    ASSERT_TRUE(s.ok()) << PatternTypeName(type) << ": " << s.message();
+    EXPECT_EQ(f.projector.loaded(), n) << PatternTypeName(type);
+    fw::ScanReport r;
+    const Status scan = f.engine.Scan(&r);
+    ASSERT_TRUE(scan.ok()) << PatternTypeName(type) << ": " << scan.message();
+    EXPECT_EQ(r.frames, n + 2) << PatternTypeName(type);
+  }
+}
+
+TEST(ScanEngine, RefusesPatternsThatRepeatWithinTheWorkingRange) {
+  Fixture f;
+  f.config.patterns.levels = 2;
+  f.config.patterns.coarsest_period_px = 16;  // repeats after 15 px of the mock's 64: 19 image px
+  f.plan = fw::MakeFramePlan(4, true, true);
+  const Status s = f.Configure();
+  EXPECT_EQ(s.code(), Code::kOutOfRange);
+  EXPECT_TRUE(Contains(s.message(), "working range [500, 800] mm needs")) << s.message();
+  EXPECT_TRUE(Contains(s.message(), "change patterns.coarsest_period_px")) << s.message();
+  EXPECT_EQ(f.engine.state(), fw::ScanEngine::State::kUnconfigured);
+}
+
 TEST(ScanEngine, EveryBorrowedFrameIsGivenBack) {
   Fixture f;
   ASSERT_TRUE(f.Configure().ok());

@@ -53,7 +53,7 @@ Status LinuxTarget::Configure(const LinuxDevicesConfig& devices, const StereoCal
   devices_ = devices;
   config_ = config;
   const FramePlan plan =
-      MakeFramePlan(SawtoothFrameCount(config.patterns), config.capture_uniform, config.capture_dark);
+      MakeFramePlan(PatternFrameCount(config.patterns), config.capture_uniform, config.capture_dark);
 
   // Lines first: they fail fast and without touching the cameras.
   if (devices_.trigger) {

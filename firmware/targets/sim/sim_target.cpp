@@ -15,7 +15,7 @@ Status SimTarget::Configure(const sim::RigConfig& rig, const sim::Scene& scene, 
   const StereoCalibration c = calib ? *calib : sim::TrueCalibration(rig);
   SH_ASSIGN_OR_RETURN(const Rectification rect, ComputeRectification(c, config.rectify_alpha));
   const FramePlan plan =
-      MakeFramePlan(SawtoothFrameCount(config.patterns), config.capture_uniform, config.capture_dark);
+      MakeFramePlan(PatternFrameCount(config.patterns), config.capture_uniform, config.capture_dark);
   hal::Devices devices;
   devices.camera = &head_->camera();
   devices.projector = &head_->projector();

@@ -229,7 +229,7 @@ int Run(const char* config_path) {
   Result<Rectification> rect = ComputeRectification(*calib, scan.rectify_alpha);
   if (!Check(rect.ok(), "rectification: %s", rect.ok() ? "ok" : rect.status().message())) return 1;
   const fw::FramePlan plan =
-      fw::MakeFramePlan(SawtoothFrameCount(scan.patterns), scan.capture_uniform, scan.capture_dark);
+      fw::MakeFramePlan(PatternFrameCount(scan.patterns), scan.capture_uniform, scan.capture_dark);
   hal::Devices devices;
   devices.camera = &cam;
   devices.projector = &projector;
