@@ -255,6 +255,11 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
     rowf_[cam] = std::make_unique<float[]>(width);
   }
   erw_rev_ = std::make_unique<std::int32_t[]>(px);
+  if (c.max_window_step_px > 0) step_mask_ = std::make_unique<std::uint8_t[]>(px);
+  if (c.subpixel == SubpixelMethod::kSymmetricGradient) {
+    nrl_ = std::make_unique<std::int16_t[]>(px * 2 * max_pairs);
+    for (int cam = 0; cam < 2; ++cam) near_flagged_[cam] = std::make_unique<std::uint8_t[]>(px);
+  }
   zeros_ = std::make_unique<std::int16_t[]>(2 * max_pairs);
   const int out_rows = std::max(1, height - 2 * c.window_radius);
   band_count_ = std::min(bands, out_rows);
@@ -383,6 +388,39 @@ void SssdMatcher::Normalize(int cam) {
     }
   }
   BoxSum(energy, tmpi_[cam].get(), energy_w_[cam].get(), w, h, config_.window_radius);
+  if (config_.subpixel == SubpixelMethod::kSymmetricGradient) {
+    if (cam == 1) {  // the right values in the left's layout, for contiguous window rows
+      for (int y = 0; y < h; ++y)
+        for (int t = 0; t < fp; ++t) {
+          const std::int16_t* src =
+              &nr_[((static_cast<std::size_t>(t / 2) * h + y) * rrow_ + margin_ + (w - 1)) * 2 + (t & 1)];
+          std::int16_t* dst = &nrl_[static_cast<std::size_t>(y) * w * fp + t];
+          for (int x = 0; x < w; ++x) dst[static_cast<std::size_t>(x) * fp] = src[-2 * x];
+        }
+    }
+    // near = flagged pixels (out-of-image counts as flagged) in the window's
+    // rows and one column more on each side, at most 255.
+    std::int32_t* cnt = tmpi_[cam].get();
+    for (std::size_t i = 0, n = static_cast<std::size_t>(w) * h; i < n; ++i) cnt[i] = flags[i] != 0;
+    std::int32_t* box = energy;  // pass 3's energies are boxed already; reuse the buffer
+    const int r = config_.window_radius;
+    for (int y = 0; y < h; ++y) {  // horizontal counts over x - r - 1 .. x + r + 1
+      std::int32_t* b = box + static_cast<std::size_t>(y) * w;
+      const std::int32_t* c = cnt + static_cast<std::size_t>(y) * w;
+      for (int x = 0; x < w; ++x) {
+        int s = 0;
+        for (int xx = x - r - 1; xx <= x + r + 1; ++xx) s += xx < 0 || xx >= w ? 1 : c[xx];
+        b[x] = s;
+      }
+    }
+    std::uint8_t* clean = near_flagged_[cam].get();
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        int s = 0;
+        for (int yy = y - r; yy <= y + r; ++yy) s += yy < 0 || yy >= h ? 1 : box[static_cast<std::size_t>(yy) * w + x];
+        clean[static_cast<std::size_t>(y) * w + x] = static_cast<std::uint8_t>(std::min(s, 255));
+      }
+  }
   if (cam == 1) {
     const std::int32_t* erw = energy_w_[1].get();
     for (int y = 0; y < h; ++y)
@@ -503,9 +541,192 @@ void SssdMatcher::MatchBand(Band& band) {
         ++st.lr_rejected;
         continue;
       }
+      if (near_flagged_[0] && near_flagged_[0][static_cast<std::size_t>(y) * w + x] +
+                                      near_flagged_[1][static_cast<std::size_t>(y) * w + xr] >
+                                  config_.max_flagged_near) {
+        // Unlit or saturated pixels in either window carry zeros against real
+        // values in the other image: the cost is biased, by whole pixels next
+        // to a highlight clipped in one camera only.
+        out[x] = kInvalidDisparity;
+        ++st.lr_rejected;
+        continue;
+      }
+      if (config_.subpixel == SubpixelMethod::kSymmetricGradient) {
+        float refined;
+        if (RefineSymmetric(x, y, dmin + ldisp[x], &refined)) out[x] = refined;
+        if (CentreCorrelation(x, y, out[x]) < config_.min_centre_correlation) {
+          // The window matched, the pixel itself does not: the window straddles
+          // a depth edge and its other part decided.
+          out[x] = kInvalidDisparity;
+          ++st.weak_rejected;
+          continue;
+        }
+      }
       ++st.valid;
     }
   }
+}
+
+namespace {
+
+// Partial sums of res g and g g over n contiguous samples of a window row,
+// res = l - q, g = l[+fp] - l[-fp] + q[+fp] - q[-fp]: sample i goes to lane
+// i % 8 of acc[0..7] (res g) and acc[8..15] (g g), in the same order in both
+// kernels, so they agree bit for bit.
+void RowGradientSumsScalar(const std::int16_t* l, const std::int16_t* q, int n, int fp, float* acc) {
+  for (int i = 0; i < n; ++i) {
+    const float g = static_cast<float>(l[i + fp] - l[i - fp] + q[i + fp] - q[i - fp]);
+    const float res = static_cast<float>(l[i] - q[i]);
+    acc[i % 8] += res * g;
+    acc[8 + i % 8] += g * g;
+  }
+}
+
+#if defined(__x86_64__)
+__attribute__((target("avx2"))) inline __m256i Load8(const std::int16_t* p) {
+  return _mm256_cvtepi16_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));
+}
+
+__attribute__((target("avx2"))) void RowGradientSumsAvx2(const std::int16_t* l, const std::int16_t* q, int n,
+                                                         int fp, float* acc) {
+  __m256 a = _mm256_loadu_ps(acc), b = _mm256_loadu_ps(acc + 8);
+  const auto load = Load8;
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const __m256i gi = _mm256_add_epi32(_mm256_sub_epi32(load(l + i + fp), load(l + i - fp)),
+                                        _mm256_sub_epi32(load(q + i + fp), load(q + i - fp)));
+    const __m256 g = _mm256_cvtepi32_ps(gi);
+    const __m256 res = _mm256_cvtepi32_ps(_mm256_sub_epi32(load(l + i), load(q + i)));
+    a = _mm256_add_ps(a, _mm256_mul_ps(res, g));
+    b = _mm256_add_ps(b, _mm256_mul_ps(g, g));
+  }
+  _mm256_storeu_ps(acc, a);
+  _mm256_storeu_ps(acc + 8, b);
+  RowGradientSumsScalar(l + i, q + i, n - i, fp, acc);  // i % 8 == 0: the lanes line up
+}
+#endif
+
+}  // namespace
+
+void SssdMatcher::GradientSums(int x, int y, int d, double* rg_out, double* gg_out) const {
+  const int w = width_, h = height_, r = config_.window_radius, fp = 2 * pairs_, n = frames_;
+  float rg = 0, gg = 0;
+  const int xr = x - d;
+  if (x - r - 1 >= 0 && x + r + 1 < w && xr - r - 1 >= 0 && xr + r + 1 < w &&
+      near_flagged_[0][static_cast<std::size_t>(y) * w + x] == 0 &&
+      near_flagged_[1][static_cast<std::size_t>(y) * w + xr] == 0) {
+    // No flagged pixel near either window: whole window rows at once.
+    float acc[16] = {};
+    for (int yy = y - r; yy <= y + r; ++yy) {
+      const std::size_t row = static_cast<std::size_t>(yy) * w;
+      const std::int16_t* l = &nl_[(row + x - r) * fp];
+      const std::int16_t* q = &nrl_[(row + xr - r) * fp];
+#if defined(__x86_64__)
+      if (kernel_ == SssdKernel::kAvx2) {
+        RowGradientSumsAvx2(l, q, (2 * r + 1) * fp, fp, acc);
+        continue;
+      }
+#endif
+      RowGradientSumsScalar(l, q, (2 * r + 1) * fp, fp, acc);
+    }
+    for (int k = 0; k < 8; ++k) {
+      rg += acc[k];
+      gg += acc[8 + k];
+    }
+    *rg_out = rg;
+    *gg_out = gg;
+    return;
+  }
+  for (int yy = y - r; yy <= y + r; ++yy) {
+    const std::uint8_t* fl = flag_[0].get() + static_cast<std::size_t>(yy) * w;
+    const std::uint8_t* fr = flag_[1].get() + static_cast<std::size_t>(yy) * w;
+    for (int xl = x - r; xl <= x + r; ++xl) {
+      const int xr = xl - d;
+      if (xl < 1 || xl + 1 >= w || xr < 1 || xr + 1 >= w) continue;
+      // Central differences need valid neighbours in both images.
+      if ((fl[xl - 1] | fl[xl] | fl[xl + 1] | fr[xr - 1] | fr[xr] | fr[xr + 1]) != 0) continue;
+      const std::int16_t* l = &nl_[(static_cast<std::size_t>(yy) * w + xl) * fp];
+      const std::size_t k = static_cast<std::size_t>(margin_ + (w - 1 - xr));  // reversed: x + 1 is k - 1
+      for (int t = 0; t < n; ++t) {
+        const std::int16_t* q = &nr_[((static_cast<std::size_t>(t / 2) * h + yy) * rrow_ + k) * 2 + (t & 1)];
+        // g = 4 x the mean of both central differences; res = nL - nR.
+        const float g = static_cast<float>(l[t + fp] - l[t - fp] + q[-2] - q[2]);
+        const float res = static_cast<float>(l[t] - q[0]);
+        rg += res * g;
+        gg += g * g;
+      }
+    }
+  }
+  *rg_out = rg;
+  *gg_out = gg;
+}
+
+int SssdMatcher::RejectStepWindows() {
+  const int w = width_, h = height_, r = config_.window_radius;
+  const float step = static_cast<float>(config_.max_window_step_px);
+  std::uint8_t* mask = step_mask_.get();
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float d = out_.row(y)[x];
+      std::uint8_t reject = 0;
+      if (IsValidDisparity(d))
+        for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r) && !reject; ++yy) {
+          const float* row = out_.row(yy);
+          for (int xx = std::max(0, x - r); xx <= std::min(w - 1, x + r); ++xx)
+            if (IsValidDisparity(row[xx]) && std::abs(row[xx] - d) > step) {
+              reject = 1;
+              break;
+            }
+        }
+      mask[static_cast<std::size_t>(y) * w + x] = reject;
+    }
+  int rejected = 0;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (mask[static_cast<std::size_t>(y) * w + x]) {
+        out_.row(y)[x] = kInvalidDisparity;
+        ++rejected;
+      }
+  return rejected;
+}
+
+double SssdMatcher::CentreCorrelation(int x, int y, float disparity) const {
+  const int w = width_, fp = 2 * pairs_, n = frames_;
+  const double xr = x - static_cast<double>(disparity);
+  const int x0 = static_cast<int>(std::floor(xr));
+  if (x0 < 0 || x0 + 1 >= w) return -1.0;
+  const float f = static_cast<float>(xr - x0);
+  const std::size_t row = static_cast<std::size_t>(y) * w;
+  const std::int16_t* l = &nl_[(row + x) * fp];
+  const std::int16_t* q0 = &nrl_[(row + x0) * fp];
+  const std::int16_t* q1 = q0 + fp;
+  float lr = 0, ll = 0, rr = 0;
+  for (int t = 0; t < n; ++t) {
+    const float a = l[t], b = (1 - f) * q0[t] + f * q1[t];
+    lr += a * b;
+    ll += a * a;
+    rr += b * b;
+  }
+  return ll > 0 && rr > 0 ? lr / std::sqrt(static_cast<double>(ll) * rr) : -1.0;
+}
+
+bool SssdMatcher::RefineSymmetric(int x, int y, int d, float* disparity) const {
+  const int dmin = config_.min_disparity, dmax = dmin + config_.num_disparities - 1;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    double rg, gg;
+    GradientSums(x, y, d, &rg, &gg);
+    if (!(gg > 0)) return false;
+    // r(delta) = res + delta g / 4 is zero at delta = -4 sum(res g) / sum(g g).
+    const double delta = -4.0 * rg / gg;
+    if (std::abs(delta) <= 0.5 || (attempt == 1 && std::abs(delta) <= 0.75)) {
+      *disparity = static_cast<float>(d + delta);
+      return true;
+    }
+    if (attempt == 1 || std::abs(delta) > 1.5) return false;
+    d += delta > 0 ? 1 : -1;  // the match lies nearer the next integer: solve again there
+    if (d <= dmin || d >= dmax) return false;
+  }
+  return false;
 }
 
 Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> right,
@@ -539,6 +760,7 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
   ex.Run(band_count_, BandTask, this);
 
   MatchStats total;
+  if (config_.max_window_step_px > 0) total.step_rejected = RejectStepWindows();
   total.unlit = prep_stats_[0].unlit;
   total.saturated = prep_stats_[0].saturated;
   for (int b = 0; b < band_count_; ++b) {
@@ -548,6 +770,7 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
     total.edge_rejected += s.edge_rejected;
     total.weak_rejected += s.weak_rejected;
   }
+  total.valid -= total.step_rejected;
   if (stats) *stats = total;
   return Status::Ok();
 }

@@ -8,9 +8,11 @@
 // ambient light) cancel. The cost of disparity d at (x, y) is
 //   C(x,y,d) = sum over window W, frames t of (nL(x',y',t) - nR(x'-d,y',t))^2
 // computed in integer arithmetic as E_L + E_R - 2 * correlation. The winner
-// takes all over [min_disparity, min_disparity + num_disparities); a parabola
-// through the three costs around the minimum gives the subpixel disparity; a
-// left-right check removes occlusions and mismatches. Pixels whose temporal
+// takes all over [min_disparity, min_disparity + num_disparities); a
+// left-right check removes occlusions and mismatches. The subpixel disparity
+// is then refined on the normalized signals themselves (SubpixelMethod), not
+// read off the cost curve, whose shape near the patterns' wraps is far from a
+// parabola. Pixels whose temporal
 // swing is below min_swing_dn (shadow, no projector light) or that saturate in
 // any frame are rejected. Nothing depends on which patterns were projected.
 #pragma once
@@ -36,6 +38,22 @@ inline bool IsValidDisparity(float d) {
 enum class SssdKernel { kAuto, kScalar, kSse2, kAvx2 };
 const char* SssdKernelName(SssdKernel kernel);
 
+// How the integer winner becomes a subpixel disparity.
+//  kParabola: the vertex of the parabola through the costs at d-1, d, d+1.
+//    Biased: near the patterns' wraps the cost is not parabolic, and the
+//    vertex moves by up to a third of a pixel (noise-free simulated plate:
+//    0.108 px RMS against the truth).
+//  kSymmetricGradient: one Gauss-Newton step on the window's normalized
+//    signals, with the shift split symmetrically between the images: the
+//    residual nL(x) - nR(x - d) against the mean of both images' horizontal
+//    gradients (central differences), delta = -sum(r g) / sum(g g) over the
+//    window and all frames; a |delta| above half a pixel moves d by one and is
+//    solved again. Exact for signals linear over +-1 px, no interpolation
+//    (which would change the noise with the fraction: pixel locking). Samples
+//    next to an unlit or saturated pixel in either image are left out.
+//    Noise-free plate: 0.028 px RMS.
+enum class SubpixelMethod { kParabola, kSymmetricGradient };
+
 struct SssdConfig {
   int window_radius = 2;      // window is (2r+1)^2 px, r in 0..limits::kMaxWindowRadius
   int min_disparity = 0;      // px, may be negative on verged rigs
@@ -54,6 +72,23 @@ struct SssdConfig {
   // (2k+1)^2 neighbourhood, so gain and offset still cancel locally while
   // low-contrast (noisier) pixels weigh less.
   int normalize_radius = 2;
+  SubpixelMethod subpixel = SubpixelMethod::kSymmetricGradient;
+  // With kSymmetricGradient: the pixel's own temporal correlation with the
+  // right image at its disparity must reach this. A window that straddles a
+  // depth edge can match well on its other part (the background seen beside
+  // a box's edge) while its centre pixel lies on the box: such matches are
+  // off by the whole depth step and are rejected here.
+  double min_centre_correlation = 0.8;
+  // A pixel whose window holds another valid disparity more than this far
+  // from its own is rejected (0: off): its window straddles a depth edge, and
+  // such windows match either side, off by the whole step. Marks a band of
+  // window_radius px along depth edges invalid rather than wrong.
+  double max_window_step_px = 2.0;
+  // With kSymmetricGradient: a match is rejected when the two windows (and
+  // one column beside each) hold more than this many unlit or saturated
+  // pixels together. Their zeros meet real values in the other image and
+  // bias the cost, by whole pixels next to a highlight clipped in one camera.
+  int max_flagged_near = 5;
   SssdKernel kernel = SssdKernel::kAuto;
 };
 
@@ -63,6 +98,7 @@ struct MatchStats {
   int saturated = 0;      // left pixels rejected for saturation
   int lr_rejected = 0;    // failed the left-right check
   int edge_rejected = 0;  // minimum at the edge of the search range, or unmatched
+  int step_rejected = 0;  // window straddles a depth edge (max_window_step_px)
   int weak_rejected = 0;  // correlation below min_correlation or not unique
 };
 
@@ -92,9 +128,19 @@ class SssdMatcher {
   };
   static void NormalizeTask(void* self, int camera);
   static void BandTask(void* self, int band);
+  // Rejects valid pixels whose window straddles a depth edge; returns how many.
+  int RejectStepWindows();
   void Normalize(int camera);
   void UpdateColumns(int y_add, int y_sub, std::int32_t* colsum) const;
   void MatchBand(Band& band);
+  // Subpixel disparity of left pixel (x, y) around integer disparity d (see SubpixelMethod);
+  // false when the window has no usable gradient.
+  bool RefineSymmetric(int x, int y, int d, float* disparity) const;
+  // Temporal correlation of left pixel (x, y) alone with the right image at
+  // x - disparity (linear interpolation), -1 when undefined.
+  double CentreCorrelation(int x, int y, float disparity) const;
+  // Sums of r g and g g over the window at integer disparity d.
+  void GradientSums(int x, int y, int d, double* rg, double* gg) const;
 
   using UpdateKernel = void (*)(const std::int16_t*, const std::int16_t* const*, const std::int16_t*,
                                 const std::int16_t* const*, int, int, std::int32_t*);
@@ -109,6 +155,12 @@ class SssdMatcher {
   // Left: [y][x][t] interleaved (frames padded to even). Right: [pair][y][k][2]
   // with reversed rows, two frames interleaved per element pair.
   std::unique_ptr<std::int16_t[]> nl_, nr_, zeros_;
+  // Subpixel refinement: the right image's normalized values in the left's
+  // layout [y][x][t] (not reversed), and per camera how many unlit or
+  // saturated pixels the (2r+1) rows x (2r+3) columns around a pixel hold.
+  std::unique_ptr<std::int16_t[]> nrl_;
+  std::unique_ptr<std::uint8_t[]> near_flagged_[2];
+  std::unique_ptr<std::uint8_t[]> step_mask_;  // max_window_step_px: pixels to reject
   std::unique_ptr<std::int32_t[]> energy_[2], energy_w_[2], erw_rev_;
   std::unique_ptr<std::uint8_t[]> flag_[2];
   std::unique_ptr<float[]> var_[2], mean_[2], tmpf_[2], rowf_[2];

@@ -1,7 +1,7 @@
 # Scan configuration: patterns, capture plan, matcher, working range.
 # Format: docs/config.md.
 patterns:
-  levels: 4                # dual saw-tooth levels: 2 frames each
+  levels: 5                # dual saw-tooth levels: 2 frames each
   coarsest_period_px: 128  # projector px; halves with each level
 capture:
   uniform: true            # one fully lit frame (seam detection, point colour)
@@ -15,6 +15,10 @@ matcher:
   min_correlation: 0.5     # window correlation of the best match
   uniqueness_percent: 0    # 0: off (saw-tooth periods look alike by design)
   normalize_radius: 2      # pixels are normalized by the RMS temporal deviation of their 5x5 neighbourhood
+  subpixel: symmetric_gradient  # or parabola (biased near the patterns' wraps); docs/config.md
+  min_centre_correlation: 0.8   # the pixel's own temporal correlation at its match (depth edges)
+  max_window_step_px: 2.0       # a window holding a disparity this far from its own straddles a depth edge: rejected
+  max_flagged_near: 5           # unlit/saturated pixels both windows may hold (their zeros bias the cost)
 working_range_mm: [520, 700]  # depth along the rectified left optical axis
 filter:
   speckle_min_region_px: 64  # smaller disparity islands are removed

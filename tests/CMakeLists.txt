@@ -153,6 +153,21 @@ gtest_discover_tests(calibration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS sy
   FIXTURES_REQUIRED recovered_calibration
   ENVIRONMENT SEAMHEAD_RECOVERED_CALIB=${SEAMHEAD_RECOVERED_DIR}/calib.yaml)
 
+# Accuracy at the noise floor: seamhead's matcher against the test oracle
+# (support/zncc_oracle.h, a plain float temporal-ZNCC matcher on OpenCV
+# rectification) per true surface. accuracy_table writes docs/accuracy.md
+# (scripts/accuracy-table); accuracy_tests assert the thresholds.
+add_library(seamhead_accuracy STATIC support/zncc_oracle.cpp support/accuracy_run.cpp)
+target_include_directories(seamhead_accuracy PUBLIC support)
+target_link_libraries(seamhead_accuracy PUBLIC seamhead_tools)
+add_executable(accuracy_table tools/accuracy_table.cpp)
+target_link_libraries(accuracy_table PRIVATE seamhead_accuracy)
+add_executable(accuracy_tests tools/test_accuracy.cpp)
+target_include_directories(accuracy_tests PRIVATE support)
+target_link_libraries(accuracy_tests PRIVATE seamhead_accuracy GTest::gtest GTest::gtest_main)
+target_compile_definitions(accuracy_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
+gtest_discover_tests(accuracy_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "system;accuracy" TIMEOUT 600)
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hal/linux/CMakeLists.txt AND TARGET seamhead_hal_linux)
   add_subdirectory(hal/linux)
 endif()

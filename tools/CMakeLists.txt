@@ -4,6 +4,7 @@
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 
 add_library(seamhead_tools STATIC
+  accuracy.cpp
   board.cpp
   calibrate.cpp
   calibration_files.cpp

@@ -57,6 +57,23 @@ Result<ScanConfig> ReadScanConfig(const YamlNode& root, const std::string& path)
     SH_ASSIGN_OR_RETURN(m.min_correlation, p.Number("min_correlation", m.min_correlation));
     SH_ASSIGN_OR_RETURN(m.uniqueness_percent, p.Number("uniqueness_percent", m.uniqueness_percent));
     SH_ASSIGN_OR_RETURN(m.normalize_radius, p.Integer("normalize_radius", m.normalize_radius));
+    SH_ASSIGN_OR_RETURN(m.min_centre_correlation, p.Number("min_centre_correlation", m.min_centre_correlation));
+    if (m.min_centre_correlation < -1 || m.min_centre_correlation > 1)
+      return p.Error("min_centre_correlation", "must be within -1..1");
+    SH_ASSIGN_OR_RETURN(m.max_window_step_px, p.Number("max_window_step_px", m.max_window_step_px));
+    SH_ASSIGN_OR_RETURN(m.max_flagged_near, p.Integer("max_flagged_near", m.max_flagged_near));
+    if (m.max_flagged_near < 0) return p.Error("max_flagged_near", "must be >= 0");
+    if (m.max_window_step_px < 0) return p.Error("max_window_step_px", "must be >= 0 (0: off)");
+    std::string subpixel = "symmetric_gradient";
+    if (p.Has("subpixel")) {
+      SH_ASSIGN_OR_RETURN(subpixel, p.String("subpixel"));
+    }
+    if (subpixel == "symmetric_gradient")
+      m.subpixel = SubpixelMethod::kSymmetricGradient;
+    else if (subpixel == "parabola")
+      m.subpixel = SubpixelMethod::kParabola;
+    else
+      return p.Error("subpixel", "must be symmetric_gradient or parabola");
     if (m.normalize_radius < -1 || m.normalize_radius > limits::kMaxWindowRadius)
       return p.Error("normalize_radius", "must be -1 (per pixel) or within 0..5");
     if (m.min_correlation < -1 || m.min_correlation > 1)

@@ -59,6 +59,7 @@ Json ResultJson(const ResultInputs& in, const std::string& source) {
                 {"lr_rejected", r.match.lr_rejected},
                 {"edge_rejected", r.match.edge_rejected},
                 {"weak_rejected", r.match.weak_rejected},
+                {"step_rejected", r.match.step_rejected},
                 {"speckle_removed", r.speckle_removed}};
   j["mesh"] = {{"vertices", r.mesh_vertices}, {"faces", r.mesh_faces}};
   const WorkpieceStats& w = r.workpiece;

@@ -1,0 +1,136 @@
+// Accuracy at the noise floor: seamhead's matcher against the test oracle
+// (support/zncc_oracle.h) on the same simulated captures, per true surface,
+// with the smoothing off. docs/accuracy.md has the full table
+// (scripts/accuracy-table); these tests assert its thresholds on the scenes
+// that decide them: the plate at 600 mm (noise floor, subpixel bias), the box
+// (depth edges), the pipe (curvature); the other pattern sequences on the
+// quarter-size rig.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "accuracy_run.h"
+#include "firmware/config/config_files.h"
+#include "sim_fixtures.h"
+
+namespace seamhead {
+namespace {
+
+const std::string kSrc = SEAMHEAD_SOURCE_DIR;
+
+fw::ScanConfig Config(const char* file = "scan.yaml") {
+  auto c = fw::LoadScanConfig(kSrc + "/config/" + file);
+  EXPECT_TRUE(c.ok()) << c.status().message();
+  return test::MatcherFiguresConfig(c.ok() ? *c : fw::ScanConfig{});
+}
+
+sim::RigConfig FullRig() {
+  auto rig = fw::LoadRig(kSrc + "/config/rig.yaml");
+  EXPECT_TRUE(rig.ok()) << rig.status().message();
+  return rig.ok() ? *rig : sim::RigConfig{};
+}
+
+// The reference-scene thresholds of issue 12 on every surface with at least
+// min_pixels truth pixels.
+void ExpectBeatsOracle(const char* scene, const test::AccuracyRun& run, int min_pixels = 20000) {
+  const auto& surf = run.truth.surfaces();
+  int checked = 0;
+  for (std::size_t k = 0; k < surf.size(); ++k) {
+    if (surf[k].lit_pixels < min_pixels) continue;
+    ++checked;
+    const tools::SurfaceAccuracy& ours = run.ours_all.surfaces[k];
+    const tools::SurfaceAccuracy& oracle = run.oracle_all.surfaces[k];
+    const double common = run.ours_common.surfaces[k].rms_mm, oracle_common = run.oracle_common.surfaces[k].rms_mm;
+    std::printf("%s %s: rms %.4f mm (oracle %.4f; on the pixels both keep %.4f / %.4f = %.2f), mean %+.4f mm, "
+                ">1 mm %.5f (oracle %.5f), valid %.4f (oracle %.4f)\n",
+                scene, surf[k].name.c_str(), ours.rms_mm, oracle.rms_mm, common, oracle_common,
+                common / oracle_common, ours.mean_signed_mm, ours.bad_1mm_fraction, oracle.bad_1mm_fraction,
+                ours.valid_fraction, oracle.valid_fraction);
+    EXPECT_LE(common, 0.6 * oracle_common) << scene << " " << surf[k].name;
+    EXPECT_LE(ours.rms_mm, 0.6 * oracle.rms_mm) << scene << " " << surf[k].name;
+    EXPECT_LE(ours.bad_1mm_fraction, std::max(oracle.bad_1mm_fraction, 1e-5)) << scene << " " << surf[k].name;
+    EXPECT_LE(ours.bad_1mm_fraction, 0.001) << scene << " " << surf[k].name;
+    EXPECT_LE(std::abs(ours.mean_signed_mm), 0.02) << scene << " " << surf[k].name;
+  }
+  EXPECT_GT(checked, 0) << scene;
+}
+
+// Subpixel bias: the mean disparity error per 0.1 px bin of the true
+// fractional disparity (points within 1 px of the truth), and how the
+// measured fractional parts spread over the bins (pixel locking).
+struct FractionBins {
+  double bias[10] = {}, measured[10] = {}, truth[10] = {};
+  double MaxBias() const {
+    double m = 0;
+    for (double b : bias) m = std::max(m, std::abs(b));
+    return m;
+  }
+};
+
+FractionBins Fractions(const test::AccuracyRun& run, const char* label) {
+  FractionBins f;
+  double count[10] = {}, all = 0;
+  for (int y = 0; y < run.truth.height(); ++y)
+    for (int x = 0; x < run.truth.width(); ++x) {
+      const float d = run.ours.view().at(x, y);
+      if (run.truth.SurfaceAt(x, y) < 0 || !IsValidDisparity(d)) continue;
+      const double t = run.truth.disparity(x, y);
+      if (std::abs(d - t) > 1.0) continue;
+      const int bin = std::clamp(static_cast<int>((t - std::floor(t)) * 10), 0, 9);
+      f.bias[bin] += d - t;
+      ++count[bin];
+      ++f.measured[std::clamp(static_cast<int>((d - std::floor(d)) * 10), 0, 9)];
+      ++f.truth[bin];
+      ++all;
+    }
+  for (int b = 0; b < 10; ++b) {
+    EXPECT_GT(count[b], 1000) << "bin " << b;
+    f.bias[b] = count[b] > 0 ? f.bias[b] / count[b] : 0.0;
+    std::printf("%s: fraction %.1f-%.1f: mean disparity error %+.4f px; measured fractions %.4f, true %.4f of the "
+                "points\n",
+                label, b / 10.0, (b + 1) / 10.0, f.bias[b], f.measured[b] / all, f.truth[b] / all);
+  }
+  return f;
+}
+
+TEST(AccuracyFull, PlateAt600mmAtTheNoiseFloorWithoutSubpixelBias) {
+  auto run = test::RunAccuracy(FullRig(), test::ReferenceScene("plate"), Config());
+  ASSERT_TRUE(run.ok()) << run.status().message();
+  ExpectBeatsOracle("plate", *run);
+  EXPECT_LE(run->ours_all.surfaces[0].rms_mm, 0.08);
+  const FractionBins f = Fractions(*run, "symmetric gradient");
+  for (int b = 0; b < 10; ++b) EXPECT_LE(std::abs(f.bias[b]), 0.02) << "bin " << b;
+}
+
+// Before the correction: the parabola on the same plate, for the record
+// (docs/accuracy.md). Its per-bin bias is small too (the wraps' errors cancel
+// within a bin); its error is what the symmetric step removes.
+TEST(AccuracyFull, ParabolaSubpixelIsBiasedOnTheSamePlate) {
+  fw::ScanConfig config = Config();
+  config.matcher.subpixel = SubpixelMethod::kParabola;
+  auto before = test::RunAccuracy(FullRig(), test::ReferenceScene("plate"), config);
+  ASSERT_TRUE(before.ok()) << before.status().message();
+  auto after = test::RunAccuracy(FullRig(), test::ReferenceScene("plate"), Config());
+  ASSERT_TRUE(after.ok()) << after.status().message();
+  const double b = Fractions(*before, "parabola").MaxBias(), a = Fractions(*after, "symmetric gradient").MaxBias();
+  std::printf("largest bin bias: parabola %.4f px, symmetric gradient %.4f px; plate rms %.4f -> %.4f mm\n", b, a,
+              before->ours_all.surfaces[0].rms_mm, after->ours_all.surfaces[0].rms_mm);
+  EXPECT_GT(before->ours_all.surfaces[0].rms_mm, 1.2 * after->ours_all.surfaces[0].rms_mm);
+}
+
+TEST(AccuracyFull, BoxDepthEdgesLeaveNoTail) {
+  auto run = test::RunAccuracy(FullRig(), test::ReferenceScene("box"), Config());
+  ASSERT_TRUE(run.ok()) << run.status().message();
+  ExpectBeatsOracle("box", *run);
+}
+
+TEST(AccuracyFull, PipeCurvature) {
+  auto run = test::RunAccuracy(FullRig(), test::ReferenceScene("pipe"), Config());
+  ASSERT_TRUE(run.ok()) << run.status().message();
+  ExpectBeatsOracle("pipe", *run);
+}
+
+}  // namespace
+}  // namespace seamhead
