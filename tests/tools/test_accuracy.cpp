@@ -134,3 +134,35 @@ TEST(AccuracyFull, PipeCurvature) {
 
 }  // namespace
 }  // namespace seamhead
+
+namespace seamhead {
+namespace {
+
+// Any patterns: the same scenes with other temporally varying sequences, on
+// the quarter-size rig. Each surface's RMS stays within 10 % (or 0.01 mm) of
+// the saw-tooth's, and none leaves a tail.
+TEST(AccuracyQuarter, OtherPatternSequencesMatchTheSawtooth) {
+  const sim::RigConfig rig = test::QuarterRig();
+  for (const char* scene : {"plate", "box", "pipe"}) {
+    const sim::Scene s = test::ReferenceScene(scene);
+    auto saw = test::RunAccuracy(rig, s, Config());
+    ASSERT_TRUE(saw.ok()) << saw.status().message();
+    for (const char* file : {"scan-sinusoid.yaml", "scan-random.yaml"}) {
+      auto other = test::RunAccuracy(rig, s, Config(file));
+      ASSERT_TRUE(other.ok()) << file << ": " << other.status().message();
+      const auto& surf = saw->truth.surfaces();
+      for (std::size_t k = 0; k < surf.size(); ++k) {
+        if (surf[k].lit_pixels < 2000) continue;
+        const double a = saw->ours_all.surfaces[k].rms_mm, b = other->ours_all.surfaces[k].rms_mm;
+        std::printf("%s %s: saw-tooth %.4f mm, %s %.4f mm (%+.1f %%), >1 mm %.5f, valid %.4f / %.4f\n", scene,
+                    surf[k].name.c_str(), a, file, b, 100 * (b / a - 1), other->ours_all.surfaces[k].bad_1mm_fraction,
+                    saw->ours_all.surfaces[k].valid_fraction, other->ours_all.surfaces[k].valid_fraction);
+        EXPECT_LE(std::abs(b - a), std::max(0.1 * a, 0.01)) << scene << " " << surf[k].name << " " << file;
+        EXPECT_LE(other->ours_all.surfaces[k].bad_1mm_fraction, 0.001) << scene << " " << surf[k].name << " " << file;
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace seamhead
