@@ -2,7 +2,7 @@
 # Format: docs/config.md.
 patterns:                  # what the projector casts (docs/config.md); also scan-sinusoid.yaml, scan-random.yaml
   type: sawtooth           # multi-level dual saw-tooth
-  levels: 4                # dual saw-tooth levels: 2 frames each
+  levels: 5                # dual saw-tooth levels: 2 frames each (finest period 8 px: docs/accuracy.md)
   coarsest_period_px: 128  # projector px; halves with each level (period_ratio 2)
   phase_offsets: false     # true staggers the levels' wraps: measured worse on the simulated scenes
   image_px_per_projector_px: 1.45  # simulated rig: rectified fx 1635 / projector fx 1100 = 1.49; a real head: measure it
@@ -18,6 +18,10 @@ matcher:
   min_correlation: 0.5     # window correlation of the best match
   uniqueness_percent: 0    # 0: off (saw-tooth periods look alike by design)
   normalize_radius: 2      # pixels are normalized by the RMS temporal deviation of their 5x5 neighbourhood
+  subpixel: symmetric_gradient  # or parabola (biased near the patterns' wraps); docs/config.md
+  min_centre_correlation: 0.8   # the pixel's own temporal correlation at its match (depth edges)
+  max_window_step_px: 2.0       # a window holding a disparity this far from its own straddles a depth edge: rejected
+  max_flagged_near: 5           # unlit/saturated pixels both windows may hold (their zeros bias the cost)
 working_range_mm: [520, 700]  # depth along the rectified left optical axis
 filter:
   speckle_min_region_px: 64  # smaller disparity islands are removed
