@@ -228,6 +228,14 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
   if (c.normalize_radius > limits::kMaxWindowRadius)
     return Status::Error(Code::kOutOfRange, "matcher.normalize_radius = %d, must be -1..%d",
                          c.normalize_radius, limits::kMaxWindowRadius);
+  if (c.min_centre_correlation < -1 || c.min_centre_correlation > 1)
+    return Status::Error(Code::kOutOfRange, "matcher.min_centre_correlation = %g, must be -1..1",
+                         c.min_centre_correlation);
+  if (!(c.max_window_step_px >= 0))
+    return Status::Error(Code::kOutOfRange, "matcher.max_window_step_px = %g, must be >= 0 (0: off)",
+                         c.max_window_step_px);
+  if (c.max_flagged_near < 0)
+    return Status::Error(Code::kOutOfRange, "matcher.max_flagged_near = %d, must be >= 0", c.max_flagged_near);
   if (bands < 1 || bands > 64)
     return Status::Error(Code::kOutOfRange, "matcher: %d bands, must be 1..64", bands);
   config_ = c;
@@ -255,6 +263,9 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
     rowf_[cam] = std::make_unique<float[]>(width);
   }
   erw_rev_ = std::make_unique<std::int32_t[]>(px);
+  step_mask_.reset();
+  nrl_.reset();
+  for (auto& n : near_flagged_) n.reset();
   if (c.max_window_step_px > 0) step_mask_ = std::make_unique<std::uint8_t[]>(px);
   if (c.subpixel == SubpixelMethod::kSymmetricGradient) {
     nrl_ = std::make_unique<std::int16_t[]>(px * 2 * max_pairs);
@@ -398,8 +409,8 @@ void SssdMatcher::Normalize(int cam) {
           for (int x = 0; x < w; ++x) dst[static_cast<std::size_t>(x) * fp] = src[-2 * x];
         }
     }
-    // near = flagged pixels (out-of-image counts as flagged) in the window's
-    // rows and one column more on each side, at most 255.
+    // near = flagged pixels in the window's rows and one column more on each
+    // side (inside the image), at most 255.
     std::int32_t* cnt = tmpi_[cam].get();
     for (std::size_t i = 0, n = static_cast<std::size_t>(w) * h; i < n; ++i) cnt[i] = flags[i] != 0;
     std::int32_t* box = energy;  // pass 3's energies are boxed already; reuse the buffer
@@ -409,7 +420,7 @@ void SssdMatcher::Normalize(int cam) {
       const std::int32_t* c = cnt + static_cast<std::size_t>(y) * w;
       for (int x = 0; x < w; ++x) {
         int s = 0;
-        for (int xx = x - r - 1; xx <= x + r + 1; ++xx) s += xx < 0 || xx >= w ? 1 : c[xx];
+        for (int xx = std::max(0, x - r - 1); xx <= std::min(w - 1, x + r + 1); ++xx) s += c[xx];
         b[x] = s;
       }
     }
@@ -417,7 +428,7 @@ void SssdMatcher::Normalize(int cam) {
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
         int s = 0;
-        for (int yy = y - r; yy <= y + r; ++yy) s += yy < 0 || yy >= h ? 1 : box[static_cast<std::size_t>(yy) * w + x];
+        for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r); ++yy) s += box[static_cast<std::size_t>(yy) * w + x];
         clean[static_cast<std::size_t>(y) * w + x] = static_cast<std::uint8_t>(std::min(s, 255));
       }
   }
@@ -548,19 +559,23 @@ void SssdMatcher::MatchBand(Band& band) {
         // values in the other image: the cost is biased, by whole pixels next
         // to a highlight clipped in one camera only.
         out[x] = kInvalidDisparity;
-        ++st.lr_rejected;
+        ++st.flagged_rejected;
         continue;
       }
       if (config_.subpixel == SubpixelMethod::kSymmetricGradient) {
+        // A refinement that leaves the integer winner by more than a pixel, or
+        // finds no gradient, is evidence of a bad match: rejected, not kept
+        // at the parabola's biased value.
         float refined;
-        if (RefineSymmetric(x, y, dmin + ldisp[x], &refined)) out[x] = refined;
-        if (CentreCorrelation(x, y, out[x]) < config_.min_centre_correlation) {
+        if (!RefineSymmetric(x, y, dmin + ldisp[x], &refined) ||
+            CentreCorrelation(x, y, refined) < config_.min_centre_correlation) {
           // The window matched, the pixel itself does not: the window straddles
           // a depth edge and its other part decided.
           out[x] = kInvalidDisparity;
           ++st.weak_rejected;
           continue;
         }
+        out[x] = refined;
       }
       ++st.valid;
     }
@@ -769,6 +784,7 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
     total.lr_rejected += s.lr_rejected;
     total.edge_rejected += s.edge_rejected;
     total.weak_rejected += s.weak_rejected;
+    total.flagged_rejected += s.flagged_rejected;
   }
   total.valid -= total.step_rejected;
   if (stats) *stats = total;

@@ -50,7 +50,8 @@ const char* SssdKernelName(SssdKernel kernel);
 //    window and all frames; a |delta| above half a pixel moves d by one and is
 //    solved again. Exact for signals linear over +-1 px, no interpolation
 //    (which would change the noise with the fraction: pixel locking). Samples
-//    next to an unlit or saturated pixel in either image are left out.
+//    next to an unlit or saturated pixel in either image are left out. A
+//    refinement that leaves the winner by more than a pixel rejects the match.
 //    Noise-free plate: 0.028 px RMS.
 enum class SubpixelMethod { kParabola, kSymmetricGradient };
 
@@ -99,7 +100,8 @@ struct MatchStats {
   int lr_rejected = 0;    // failed the left-right check
   int edge_rejected = 0;  // minimum at the edge of the search range, or unmatched
   int step_rejected = 0;  // window straddles a depth edge (max_window_step_px)
-  int weak_rejected = 0;  // correlation below min_correlation or not unique
+  int flagged_rejected = 0;  // too many unlit or saturated pixels in the windows (max_flagged_near)
+  int weak_rejected = 0;  // correlation below min_correlation, not unique, refinement or centre check failed
 };
 
 class SssdMatcher {

@@ -60,6 +60,7 @@ Json ResultJson(const ResultInputs& in, const std::string& source) {
                 {"edge_rejected", r.match.edge_rejected},
                 {"weak_rejected", r.match.weak_rejected},
                 {"step_rejected", r.match.step_rejected},
+                {"flagged_rejected", r.match.flagged_rejected},
                 {"speckle_removed", r.speckle_removed}};
   j["mesh"] = {{"vertices", r.mesh_vertices}, {"faces", r.mesh_faces}};
   const WorkpieceStats& w = r.workpiece;
