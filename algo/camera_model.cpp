@@ -20,20 +20,7 @@ Eigen::Vector2d CameraModel::Distort(const Eigen::Vector2d& xn) const {
 }
 
 Eigen::Vector2d CameraModel::Undistort(const Eigen::Vector2d& xd) const {
-  // Newton's method on Distort(x) = xd with a numeric Jacobian; starts
-  // from the fixed-point guess. Converges in a few steps for lenses whose
-  // distortion is monotonic over the image (all real machine-vision lenses).
-  Eigen::Vector2d x = xd;
-  for (int i = 0; i < 20; ++i) {
-    const Eigen::Vector2d f = Distort(x) - xd;
-    if (f.squaredNorm() < 1e-26) break;
-    const double h = 1e-7;
-    Eigen::Matrix2d J;
-    J.col(0) = (Distort(x + Eigen::Vector2d(h, 0)) - Distort(x - Eigen::Vector2d(h, 0))) / (2 * h);
-    J.col(1) = (Distort(x + Eigen::Vector2d(0, h)) - Distort(x - Eigen::Vector2d(0, h))) / (2 * h);
-    x -= J.inverse() * f;
-  }
-  return x;
+  return InvertDistortion([this](const Eigen::Vector2d& x) { return Distort(x); }, xd);
 }
 
 Eigen::Vector2d CameraModel::UndistortFixedPoint(const Eigen::Vector2d& xd, int iterations) const {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/LU>
 
 namespace seamhead {
 
@@ -26,5 +27,24 @@ struct CameraModel {
   // Distorted pixel -> unit-z ray (x, y, 1) in the camera frame.
   Eigen::Vector3d Ray(const Eigen::Vector2d& pixel) const;
 };
+
+// Inverts a distortion (ideal normalized -> distorted normalized) at xd by
+// Newton's method with a numeric Jacobian, starting from xd; converges in a
+// few steps for lenses whose distortion is monotonic over the image (all
+// real machine-vision lenses). |residual| < 1e-13.
+template <class Distortion>
+Eigen::Vector2d InvertDistortion(const Distortion& distort, const Eigen::Vector2d& xd) {
+  Eigen::Vector2d x = xd;
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Vector2d f = distort(x) - xd;
+    if (f.squaredNorm() < 1e-26) break;
+    const double h = 1e-7;
+    Eigen::Matrix2d J;
+    J.col(0) = (distort(x + Eigen::Vector2d(h, 0)) - distort(x - Eigen::Vector2d(h, 0))) / (2 * h);
+    J.col(1) = (distort(x + Eigen::Vector2d(0, h)) - distort(x - Eigen::Vector2d(0, h))) / (2 * h);
+    x -= J.inverse() * f;
+  }
+  return x;
+}
 
 }  // namespace seamhead

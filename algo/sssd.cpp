@@ -679,29 +679,51 @@ void SssdMatcher::GradientSums(int x, int y, int d, double* rg_out, double* gg_o
 int SssdMatcher::RejectStepWindows() {
   const int w = width_, h = height_, r = config_.window_radius;
   const float step = static_cast<float>(config_.max_window_step_px);
-  std::uint8_t* mask = step_mask_.get();
-  for (int y = 0; y < h; ++y)
+  // Pass 1: of every pair of valid neighbours along a row or a column (the
+  // next valid pixel, up to 2r+1 px on across invalid ones: an occlusion
+  // band) whose disparities differ by more than the step times their
+  // distance, the far one (smaller disparity). Windows of the background
+  // beside a foreground edge are the ones the foreground's texture pulls
+  // over; the foreground keeps its edge, so fitted extents do not shrink. A
+  // slanted surface changes by a fraction of a pixel per pixel: not marked.
+  std::uint8_t* jump = step_mask_.get();
+  std::memset(jump, 0, static_cast<std::size_t>(w) * h);
+  const int reach = 2 * r + 1;
+  for (int y = 0; y < h; ++y) {
+    const float* row = out_.row(y);
     for (int x = 0; x < w; ++x) {
-      const float d = out_.row(y)[x];
-      std::uint8_t reject = 0;
-      if (IsValidDisparity(d))
-        for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r) && !reject; ++yy) {
-          const float* row = out_.row(yy);
-          for (int xx = std::max(0, x - r); xx <= std::min(w - 1, x + r); ++xx)
-            if (IsValidDisparity(row[xx]) && std::abs(row[xx] - d) > step) {
-              reject = 1;
-              break;
-            }
-        }
-      mask[static_cast<std::size_t>(y) * w + x] = reject;
+      const float d = row[x];
+      if (!IsValidDisparity(d)) continue;
+      for (int k = 1; k <= reach && x + k < w; ++k) {
+        if (!IsValidDisparity(row[x + k])) continue;
+        if (std::abs(row[x + k] - d) > step * k)  // mark the far side
+          jump[static_cast<std::size_t>(y) * w + (row[x + k] < d ? x + k : x)] = 1;
+        break;
+      }
+      for (int k = 1; k <= reach && y + k < h; ++k) {
+        const float e = out_.row(y + k)[x];
+        if (!IsValidDisparity(e)) continue;
+        if (std::abs(e - d) > step * k)
+          jump[static_cast<std::size_t>(e < d ? y + k : y) * w + x] = 1;
+        break;
+      }
     }
+  }
+  // Pass 2: a valid pixel whose window holds a marked one straddles a depth edge.
   int rejected = 0;
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x)
-      if (mask[static_cast<std::size_t>(y) * w + x]) {
+    for (int x = 0; x < w; ++x) {
+      if (!IsValidDisparity(out_.row(y)[x])) continue;
+      bool straddles = false;
+      for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r) && !straddles; ++yy) {
+        const std::uint8_t* j = jump + static_cast<std::size_t>(yy) * w;
+        for (int xx = std::max(0, x - r); xx <= std::min(w - 1, x + r) && !straddles; ++xx) straddles = j[xx] != 0;
+      }
+      if (straddles) {
         out_.row(y)[x] = kInvalidDisparity;
         ++rejected;
       }
+    }
   return rejected;
 }
 

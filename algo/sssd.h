@@ -80,10 +80,12 @@ struct SssdConfig {
   // a box's edge) while its centre pixel lies on the box: such matches are
   // off by the whole depth step and are rejected here.
   double min_centre_correlation = 0.8;
-  // A pixel whose window holds another valid disparity more than this far
-  // from its own is rejected (0: off): its window straddles a depth edge, and
-  // such windows match either side, off by the whole step. Marks a band of
-  // window_radius px along depth edges invalid rather than wrong.
+  // Neighbouring valid disparities that differ by more than this (per pixel
+  // of distance) mark a depth edge; every pixel whose window holds the edge's
+  // far (background) side is rejected (0: off): background windows beside a
+  // foreground edge match the foreground, off by the whole step. Marks a band
+  // of window_radius px of background along depth edges invalid rather than
+  // wrong; the foreground keeps its edge, slanted surfaces stay.
   double max_window_step_px = 2.0;
   // With kSymmetricGradient: a match is rejected when the two windows (and
   // one column beside each) hold more than this many unlit or saturated

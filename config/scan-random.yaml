@@ -22,7 +22,7 @@ matcher:
   normalize_radius: 2      # pixels are normalized by the RMS temporal deviation of their 5x5 neighbourhood
   subpixel: symmetric_gradient  # or parabola (biased near the patterns' wraps); docs/config.md
   min_centre_correlation: 0.8   # the pixel's own temporal correlation at its match (depth edges)
-  max_window_step_px: 2.0       # a window holding a disparity this far from its own straddles a depth edge: rejected
+  max_window_step_px: 2.0       # neighbours this far apart mark a depth edge; windows holding one are rejected
   max_flagged_near: 5           # unlit/saturated pixels both windows may hold (their zeros bias the cost)
 working_range_mm: [520, 700]  # depth along the rectified left optical axis
 filter:

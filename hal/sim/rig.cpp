@@ -23,18 +23,8 @@ Eigen::Vector2d TrueLens::Project(const Eigen::Vector3d& p) const {
 
 Eigen::Vector3d TrueLens::Ray(const Eigen::Vector2d& pixel) const {
   if (!extra.any()) return model.Ray(pixel);
-  // Newton's method on Distort(x) = xd with a numeric Jacobian, as CameraModel::Undistort.
   const Eigen::Vector2d xd((pixel.x() - model.cx) / model.fx, (pixel.y() - model.cy) / model.fy);
-  Eigen::Vector2d x = xd;
-  for (int i = 0; i < 20; ++i) {
-    const Eigen::Vector2d f = Distort(x) - xd;
-    if (f.squaredNorm() < 1e-26) break;
-    const double h = 1e-7;
-    Eigen::Matrix2d J;
-    J.col(0) = (Distort(x + Eigen::Vector2d(h, 0)) - Distort(x - Eigen::Vector2d(h, 0))) / (2 * h);
-    J.col(1) = (Distort(x + Eigen::Vector2d(0, h)) - Distort(x - Eigen::Vector2d(0, h))) / (2 * h);
-    x -= J.inverse() * f;
-  }
+  const Eigen::Vector2d x = InvertDistortion([this](const Eigen::Vector2d& v) { return Distort(v); }, xd);
   return {x.x(), x.y(), 1.0};
 }
 

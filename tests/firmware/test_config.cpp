@@ -79,7 +79,7 @@ TEST(Config, PatternKeys) {
   auto saw = fw::LoadScanConfig(kSrc + "/config/scan.yaml");
   ASSERT_TRUE(saw.ok()) << saw.status().message();
   EXPECT_EQ(saw->patterns.type, PatternType::kSawtooth);
-  EXPECT_EQ(PatternFrameCount(saw->patterns), 8);
+  EXPECT_EQ(PatternFrameCount(saw->patterns), 10);  // 5 levels
   EXPECT_EQ(saw->patterns.phase_offsets[1], 0);
   EXPECT_DOUBLE_EQ(saw->patterns.image_px_per_projector_px, 1.45);
   auto sin = fw::LoadScanConfig(kSrc + "/config/scan-sinusoid.yaml");
