@@ -24,10 +24,12 @@ std::string SurfaceName(const sim::Primitive& p, int object, int face) {
   return "object " + id;
 }
 
-// Measured point of disparity d at rectified left pixel (x, y), rectified left frame.
-Eigen::Vector3d PointAt(const Rectification& rect, int x, int y, double d) {
-  const Eigen::Vector4d q = rect.Q * Eigen::Vector4d(x, y, d, 1.0);
-  return q.head<3>() / q.w();
+// Signed distance (mm) of the point measured at truth pixel (x, y) with
+// disparity d from the true surface, along its normal (positive: toward the camera).
+double SignedError(const SurfaceTruth& truth, int x, int y, double d) {
+  const Eigen::Vector4d q = truth.rectification().Q * Eigen::Vector4d(x, y, d, 1.0);
+  const Eigen::Vector3d p = q.head<3>() / q.w();
+  return (p - truth.point(x, y).cast<double>()).dot(truth.normal(x, y).cast<double>());
 }
 
 // Accumulates one surface's errors.
@@ -114,7 +116,6 @@ SurfaceReport EvaluateSurfaces(const SurfaceTruth& truth, ImageView<const float>
   SurfaceReport rep;
   std::vector<Errors> per(truth.surfaces().size());
   Errors all;
-  const Rectification& rect = truth.rectification();
   for (int y = 0; y < truth.height(); ++y)
     for (int x = 0; x < truth.width(); ++x) {
       const float d = disparity.row(y)[x];
@@ -130,8 +131,7 @@ SurfaceReport EvaluateSurfaces(const SurfaceTruth& truth, ImageView<const float>
       ++per[s].valid;
       ++all.valid;
       if (!mask.empty() && mask.row(y)[x] == 0) continue;
-      const Eigen::Vector3d p = PointAt(rect, x, y, d);
-      const double e = (p - truth.point(x, y).cast<double>()).dot(truth.normal(x, y).cast<double>());
+      const double e = SignedError(truth, x, y, d);
       per[s].Add(e);
       all.Add(e);
     }
@@ -157,9 +157,7 @@ Image<float> SurfaceErrorMap(const SurfaceTruth& truth, ImageView<const float> d
     for (int x = 0; x < truth.width(); ++x) {
       const float d = disparity.row(y)[x];
       if (truth.SurfaceAt(x, y) < 0 || !IsValidDisparity(d)) continue;
-      const Eigen::Vector3d p = PointAt(truth.rectification(), x, y, d);
-      out.view().at(x, y) =
-          static_cast<float>((p - truth.point(x, y).cast<double>()).dot(truth.normal(x, y).cast<double>()));
+      out.view().at(x, y) = static_cast<float>(SignedError(truth, x, y, d));
     }
   return out;
 }

@@ -223,23 +223,18 @@ TEST(SimHard, BadKeysNameTheKey) {
       {plate + "interreflection: {glossy_samples: -1}\n", "interreflection.glossy_samples"},
       {plate + "interreflection: [16, 4]\n", "interreflection"},
   };
+  // Each file is refused with one line naming the file and the key.
   int i = 0;
-  for (const auto& [text, key] : rigs) {
-    const std::string path = test::WriteFile(dir, "r" + std::to_string(i++) + ".yaml", text);
-    auto r = fw::LoadRig(path);
-    ASSERT_FALSE(r.ok()) << key;
-    const std::string msg = r.status().message();
+  const auto expect_refused = [&](const std::string& text, const std::string& key, bool rig) {
+    const std::string path = test::WriteFile(dir, (rig ? "r" : "s") + std::to_string(i++) + ".yaml", text);
+    const Status st = rig ? fw::LoadRig(path).status() : fw::LoadScene(path).status();
+    ASSERT_FALSE(st.ok()) << key;
+    const std::string msg = st.message();
     EXPECT_TRUE(test::Contains(msg, path) && test::Contains(msg, "'" + key + "'")) << key << " / " << msg;
     EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
-  }
-  for (const auto& [text, key] : scenes) {
-    const std::string path = test::WriteFile(dir, "s" + std::to_string(i++) + ".yaml", text);
-    auto r = fw::LoadScene(path);
-    ASSERT_FALSE(r.ok()) << key;
-    const std::string msg = r.status().message();
-    EXPECT_TRUE(test::Contains(msg, path) && test::Contains(msg, "'" + key + "'")) << key << " / " << msg;
-    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
-  }
+  };
+  for (const auto& [text, key] : rigs) expect_refused(text, key, true);
+  for (const auto& [text, key] : scenes) expect_refused(text, key, false);
   // The head refuses what a file could not say either.
   sim::Scene scene;
   EXPECT_EQ(scene.SetInterreflection({sim::Interreflection::kMaxDiffuseSamples + 1, 0, 1}).code(),
