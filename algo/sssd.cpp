@@ -234,6 +234,15 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
   if (!(c.max_window_step_px >= 0))
     return Status::Error(Code::kOutOfRange, "matcher.max_window_step_px = %g, must be >= 0 (0: off)",
                          c.max_window_step_px);
+  if (!(c.slant_min_slope >= 0))
+    return Status::Error(Code::kOutOfRange, "matcher.slant_min_slope = %g, must be >= 0 (0: off)",
+                         c.slant_min_slope);
+  if (!(c.max_disparity_sigma_px >= 0))
+    return Status::Error(Code::kOutOfRange, "matcher.max_disparity_sigma_px = %g, must be >= 0 (0: off)",
+                         c.max_disparity_sigma_px);
+  if (c.fill_min_centre_correlation < 0 || c.fill_min_centre_correlation > 1)
+    return Status::Error(Code::kOutOfRange, "matcher.fill_min_centre_correlation = %g, must be 0..1 (0: off)",
+                         c.fill_min_centre_correlation);
   if (c.max_flagged_near < 0)
     return Status::Error(Code::kOutOfRange, "matcher.max_flagged_near = %d, must be >= 0", c.max_flagged_near);
   if (bands < 1 || bands > 64)
@@ -264,12 +273,20 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
   }
   erw_rev_ = std::make_unique<std::int32_t[]>(px);
   step_mask_.reset();
+  pass1_.reset();
+  cand_.reset();
+  sigma_.reset();
   nrl_.reset();
   for (auto& n : near_flagged_) n.reset();
   if (c.max_window_step_px > 0) step_mask_ = std::make_unique<std::uint8_t[]>(px);
   if (c.subpixel == SubpixelMethod::kSymmetricGradient) {
     nrl_ = std::make_unique<std::int16_t[]>(px * 2 * max_pairs);
     for (int cam = 0; cam < 2; ++cam) near_flagged_[cam] = std::make_unique<std::uint8_t[]>(px);
+    sigma_ = std::make_unique<float[]>(px);
+    if (c.slant_min_slope > 0) {
+      pass1_ = std::make_unique<float[]>(px);
+      cand_ = std::make_unique<float[]>(px);
+    }
   }
   zeros_ = std::make_unique<std::int16_t[]>(2 * max_pairs);
   const int out_rows = std::max(1, height - 2 * c.window_radius);
@@ -295,6 +312,11 @@ void SssdMatcher::NormalizeTask(void* self, int camera) {
 void SssdMatcher::BandTask(void* self, int band) {
   SssdMatcher* m = static_cast<SssdMatcher*>(self);
   m->MatchBand(m->bands_[band]);
+}
+
+void SssdMatcher::SlantTask(void* self, int band) {
+  SssdMatcher* m = static_cast<SssdMatcher*>(self);
+  m->RefineSlantedBand(m->bands_[band]);
 }
 
 void SssdMatcher::Normalize(int cam) {
@@ -566,9 +588,10 @@ void SssdMatcher::MatchBand(Band& band) {
         // A refinement that leaves the integer winner by more than a pixel, or
         // finds no gradient, is evidence of a bad match: rejected, not kept
         // at the parabola's biased value.
-        float refined;
-        if (!RefineSymmetric(x, y, dmin + ldisp[x], &refined) ||
-            CentreCorrelation(x, y, refined) < config_.min_centre_correlation) {
+        float refined, sigma = 0;
+        const bool refined_ok = RefineSymmetric(x, y, dmin + ldisp[x], &refined, &sigma);
+        if (!refined_ok || CentreCorrelation(x, y, refined) < config_.min_centre_correlation) {
+          if (cand_) cand_[static_cast<std::size_t>(y) * w + x] = refined_ok ? refined : out[x];
           // The window matched, the pixel itself does not: the window straddles
           // a depth edge and its other part decided.
           out[x] = kInvalidDisparity;
@@ -576,6 +599,7 @@ void SssdMatcher::MatchBand(Band& band) {
           continue;
         }
         out[x] = refined;
+        sigma_[static_cast<std::size_t>(y) * w + x] = sigma;
       }
       ++st.valid;
     }
@@ -584,16 +608,17 @@ void SssdMatcher::MatchBand(Band& band) {
 
 namespace {
 
-// Partial sums of res g and g g over n contiguous samples of a window row,
-// res = l - q, g = l[+fp] - l[-fp] + q[+fp] - q[-fp]: sample i goes to lane
-// i % 8 of acc[0..7] (res g) and acc[8..15] (g g), in the same order in both
-// kernels, so they agree bit for bit.
+// Partial sums of res g, g g and res res over n contiguous samples of a
+// window row, res = l - q, g = l[+fp] - l[-fp] + q[+fp] - q[-fp]: sample i
+// goes to lane i % 8 of acc[0..7] (res g), acc[8..15] (g g) and acc[16..23]
+// (res res), in the same order in both kernels, so they agree bit for bit.
 void RowGradientSumsScalar(const std::int16_t* l, const std::int16_t* q, int n, int fp, float* acc) {
   for (int i = 0; i < n; ++i) {
     const float g = static_cast<float>(l[i + fp] - l[i - fp] + q[i + fp] - q[i - fp]);
     const float res = static_cast<float>(l[i] - q[i]);
     acc[i % 8] += res * g;
     acc[8 + i % 8] += g * g;
+    acc[16 + i % 8] += res * res;
   }
 }
 
@@ -604,7 +629,7 @@ __attribute__((target("avx2"))) inline __m256i Load8(const std::int16_t* p) {
 
 __attribute__((target("avx2"))) void RowGradientSumsAvx2(const std::int16_t* l, const std::int16_t* q, int n,
                                                          int fp, float* acc) {
-  __m256 a = _mm256_loadu_ps(acc), b = _mm256_loadu_ps(acc + 8);
+  __m256 a = _mm256_loadu_ps(acc), b = _mm256_loadu_ps(acc + 8), c = _mm256_loadu_ps(acc + 16);
   const auto load = Load8;
   int i = 0;
   for (; i + 8 <= n; i += 8) {
@@ -614,24 +639,37 @@ __attribute__((target("avx2"))) void RowGradientSumsAvx2(const std::int16_t* l, 
     const __m256 res = _mm256_cvtepi32_ps(_mm256_sub_epi32(load(l + i), load(q + i)));
     a = _mm256_add_ps(a, _mm256_mul_ps(res, g));
     b = _mm256_add_ps(b, _mm256_mul_ps(g, g));
+    c = _mm256_add_ps(c, _mm256_mul_ps(res, res));
   }
   _mm256_storeu_ps(acc, a);
   _mm256_storeu_ps(acc + 8, b);
+  _mm256_storeu_ps(acc + 16, c);
   RowGradientSumsScalar(l + i, q + i, n - i, fp, acc);  // i % 8 == 0: the lanes line up
 }
 #endif
 
 }  // namespace
 
-void SssdMatcher::GradientSums(int x, int y, int d, double* rg_out, double* gg_out) const {
+// Standard deviation of a Gauss-Newton disparity from the residual left at
+// the solution: var = scale * s2 / sum(g g), s2 = the residual variance per
+// sample (scale: the square of the gradient's unit in px, 16 for 4x central
+// differences).
+float SssdMatcher::DisparitySigma(const GnSums& g, double scale) {
+  if (!(g.gg > 0) || g.n < 2) return 1e9f;
+  const double s2 = std::max(0.0, g.rr - g.rg * g.rg / g.gg) / (g.n - 1);
+  return static_cast<float>(std::sqrt(scale * s2 / g.gg));
+}
+
+void SssdMatcher::GradientSums(int x, int y, int d, GnSums* out) const {
   const int w = width_, h = height_, r = config_.window_radius, fp = 2 * pairs_, n = frames_;
-  float rg = 0, gg = 0;
+  float rg = 0, gg = 0, rr = 0;
+  int count = 0;
   const int xr = x - d;
   if (x - r - 1 >= 0 && x + r + 1 < w && xr - r - 1 >= 0 && xr + r + 1 < w &&
       near_flagged_[0][static_cast<std::size_t>(y) * w + x] == 0 &&
       near_flagged_[1][static_cast<std::size_t>(y) * w + xr] == 0) {
     // No flagged pixel near either window: whole window rows at once.
-    float acc[16] = {};
+    float acc[24] = {};
     for (int yy = y - r; yy <= y + r; ++yy) {
       const std::size_t row = static_cast<std::size_t>(yy) * w;
       const std::int16_t* l = &nl_[(row + x - r) * fp];
@@ -647,9 +685,9 @@ void SssdMatcher::GradientSums(int x, int y, int d, double* rg_out, double* gg_o
     for (int k = 0; k < 8; ++k) {
       rg += acc[k];
       gg += acc[8 + k];
+      rr += acc[16 + k];
     }
-    *rg_out = rg;
-    *gg_out = gg;
+    *out = GnSums{rg, gg, rr, (2 * r + 1) * (2 * r + 1) * n};
     return;
   }
   for (int yy = y - r; yy <= y + r; ++yy) {
@@ -669,11 +707,12 @@ void SssdMatcher::GradientSums(int x, int y, int d, double* rg_out, double* gg_o
         const float res = static_cast<float>(l[t] - q[0]);
         rg += res * g;
         gg += g * g;
+        rr += res * res;
       }
+      count += n;
     }
   }
-  *rg_out = rg;
-  *gg_out = gg;
+  *out = GnSums{rg, gg, rr, count};
 }
 
 int SssdMatcher::RejectStepWindows() {
@@ -727,6 +766,285 @@ int SssdMatcher::RejectStepWindows() {
   return rejected;
 }
 
+bool SssdMatcher::LocalSlope(int x, int y, float dc, float* sx_out, float* sy_out) const {
+  const int w = width_, h = height_, R = config_.window_radius + 1;
+  const float* p = pass1_.get();
+  // Least-squares plane d = a + sx u + sy v over the valid neighbours in a
+  // (2R+1)^2 square that lie on the pixel's surface (within 0.5 px plus 0.75
+  // px per px of distance: slopes up to about 3/4 px per px, no depth steps).
+  double n = 0, su = 0, sv = 0, suu = 0, suv = 0, svv = 0, sd = 0, sud = 0, svd = 0;
+  for (int v = -R; v <= R; ++v) {
+    const int yy = y + v;
+    if (yy < 0 || yy >= h) continue;
+    const float* row = p + static_cast<std::size_t>(yy) * w;
+    for (int u = -R; u <= R; ++u) {
+      const int xx = x + u;
+      if (xx < 0 || xx >= w || !IsValidDisparity(row[xx])) continue;
+      const float dd = row[xx] - dc;
+      if (std::abs(dd) > 0.5f + 0.75f * static_cast<float>(std::max(std::abs(u), std::abs(v)))) continue;
+      n += 1;
+      su += u;
+      sv += v;
+      suu += u * u;
+      suv += u * v;
+      svv += v * v;
+      sd += dd;
+      sud += u * dd;
+      svd += v * dd;
+    }
+  }
+  const int side = 2 * R + 1;
+  if (n < 0.5 * side * side) return false;
+  // Normal equations [n su sv; su suu suv; sv suv svv] (a, sx, sy) = (sd, sud, svd), by Cramer.
+  const double m00 = n, m01 = su, m02 = sv, m11 = suu, m12 = suv, m22 = svv;
+  const double c00 = m11 * m22 - m12 * m12, c01 = m02 * m12 - m01 * m22, c02 = m01 * m12 - m02 * m11;
+  const double det = m00 * c00 + m01 * c01 + m02 * c02;
+  if (!(det > 1e-9 * n * n * n)) return false;
+  const double c11 = m00 * m22 - m02 * m02, c12 = m01 * m02 - m00 * m12, c22 = m00 * m11 - m01 * m01;
+  *sx_out = static_cast<float>((c01 * sd + c11 * sud + c12 * svd) / det);
+  *sy_out = static_cast<float>((c02 * sd + c12 * sud + c22 * svd) / det);
+  return true;
+}
+
+bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, float* window_corr,
+                                float* sigma) const {
+  const int w = width_, h = height_, r = config_.window_radius, fp = 2 * pairs_, n = frames_;
+  const std::uint8_t* flags_l = flag_[0].get();
+  const std::uint8_t* flags_r = flag_[1].get();
+  // In the right image the slanted surface is stretched by 1 / (1 - sx):
+  // the left's gradient, divided by that, estimates the right's, and the mean
+  // of both is the symmetric gradient (as in RefineSymmetric).
+  const float lscale = 0.5f / (1.0f - sx);
+  float d = *d_io;
+  for (int iter = 0; iter < 3; ++iter) {
+    // Per-frame partial sums: the loop over frames vectorizes.
+    float rgt[limits::kMaxPatternFrames + 1] = {}, ggt[limits::kMaxPatternFrames + 1] = {};
+    float rrt[limits::kMaxPatternFrames + 1] = {}, et[limits::kMaxPatternFrames + 1] = {};
+    int used = 0;
+    for (int v = -r; v <= r; ++v) {
+      const int yy = y + v;
+      if (yy < 0 || yy >= h) continue;
+      const std::size_t row = static_cast<std::size_t>(yy) * w;
+      for (int u = -r; u <= r; ++u) {
+        const int xl = x + u;
+        const float pos = static_cast<float>(xl) - (d + sx * u + sy * v);
+        const int x0 = static_cast<int>(std::floor(pos));
+        if (xl < 1 || xl + 1 >= w || x0 < 1 || x0 + 2 >= w) continue;
+        if ((flags_l[row + xl - 1] | flags_l[row + xl] | flags_l[row + xl + 1] | flags_r[row + x0 - 1] |
+             flags_r[row + x0] | flags_r[row + x0 + 1] | flags_r[row + x0 + 2]) != 0)
+          continue;
+        ++used;
+        const float f = pos - static_cast<float>(x0), g0 = 1.0f - f;
+        const std::int16_t* __restrict l = &nl_[(row + xl) * fp];
+        const std::int16_t* __restrict q = &nrl_[(row + x0) * fp];
+        for (int t = 0; t < n; ++t) {
+          const float qm = q[t - fp], q0 = q[t], q1 = q[t + fp], q2 = q[t + 2 * fp];
+          const float rv = q0 + f * (q1 - q0);
+          // Interpolated central differences (half of each: derivatives per px).
+          const float gr = 0.5f * (g0 * (q1 - qm) + f * (q2 - q0));
+          const float g = 0.5f * gr + lscale * 0.5f * static_cast<float>(l[t + fp] - l[t - fp]);
+          const float res = static_cast<float>(l[t]) - rv;
+          rgt[t] += res * g;
+          ggt[t] += g * g;
+          rrt[t] += res * res;
+          et[t] += static_cast<float>(l[t]) * static_cast<float>(l[t]) + rv * rv;
+        }
+      }
+    }
+    float rg = 0, gg = 0, rr = 0, e = 0;
+    for (int t = 0; t < n; ++t) {
+      rg += rgt[t];
+      gg += ggt[t];
+      rr += rrt[t];
+      e += et[t];
+    }
+    if (!(gg > 0) || 2 * used < (2 * r + 1) * (2 * r + 1)) return false;  // at least half the window
+    if (window_corr) *window_corr = e > 0 ? 1.0f - rr / e : -1.0f;  // 1 - C / (E_L + E_R) before this step
+    *sigma = DisparitySigma(GnSums{rg, gg, rr, used * n}, 1.0);
+    // A larger disparity samples the right image further left: the residual
+    // grows by delta g, and is zero at delta = -sum(res g) / sum(g g).
+    const float delta = -rg / gg;
+    d += std::clamp(delta, -0.5f, 0.5f);
+    if (std::abs(delta) < 0.01f) break;
+  }
+  *d_io = d;
+  return true;
+}
+
+void SssdMatcher::FillTask(void* self, int band) {
+  SssdMatcher* m = static_cast<SssdMatcher*>(self);
+  m->FillBand(m->bands_[band], band == 0, band == m->band_count_ - 1);
+}
+
+void SssdMatcher::FillBand(Band& band, bool first, bool last) {
+  const int w = width_, h = height_, r = config_.window_radius, reach = r + 1, far = 4 * reach;
+  const float min_centre = static_cast<float>(config_.fill_min_centre_correlation);
+  const float max_spread = static_cast<float>(std::max(1.0, config_.max_window_step_px));
+  const float max_sigma = config_.max_disparity_sigma_px > 0 ? static_cast<float>(config_.max_disparity_sigma_px) : 1e30f;
+  const std::uint8_t* flags_l = flag_[0].get();
+  const std::uint8_t* flags_r = flag_[1].get();
+  const float* snap = pass1_.get();  // the guarded map; this pass writes out_ only
+  int filled = 0;
+  const int y_begin = first ? 0 : band.y0, y_end = last ? h : band.y1;
+  static constexpr int kDir[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}};
+  for (int y = y_begin; y < y_end; ++y) {
+    const float* srow = snap + static_cast<std::size_t>(y) * w;
+    float* out = out_.row(y);
+    for (int x = 0; x < w; ++x) {
+      // Unlit pixels have nothing to match; saturated ones are matched on
+      // the frames in which neither image clips.
+      if (IsValidDisparity(srow[x]) || flags_l[static_cast<std::size_t>(y) * w + x] == 1) continue;
+      // Hypotheses: the nearest valid pixel in each of 8 directions within
+      // reach, continued to (x, y) along its local plane.
+      float best_corr = min_centre, best_d = kInvalidDisparity;
+      float lo = 1e30f, hi = -1e30f;  // the proposals' spread
+      // A direction is closed when it finds a valid pixel within 4x reach
+      // (nearer ones propose, farther ones only join the spread check), a
+      // saturated pixel within reach (a highlight, not a depth edge) or the
+      // image's border. Every direction must be (a hole among measured
+      // pixels of one surface), unless the pixel lies where no window fits
+      // (within the window radius of either image's border): not at the end
+      // of a band of invalid pixels that may hide a depth edge.
+      bool enclosed = true;
+      for (const auto& dir : kDir) {
+        int qx = -1, qy = -1;
+        bool closed = false;
+        for (int k = 1; k <= far; ++k) {
+          const int xx = x + k * dir[0], yy = y + k * dir[1];
+          if (xx < 0 || xx >= w || yy < 0 || yy >= h) {
+            closed = true;
+            break;
+          }
+          const float dv = snap[static_cast<std::size_t>(yy) * w + xx];
+          if (IsValidDisparity(dv)) {
+            closed = true;
+            if (k <= reach) {  // near enough to propose
+              qx = xx;
+              qy = yy;
+            } else {  // farther: only its surface counts toward the spread
+              float fsx = 0, fsy = 0;
+              if (!LocalSlope(xx, yy, dv, &fsx, &fsy)) fsx = fsy = 0;
+              const float e = dv + fsx * static_cast<float>(x - xx) + fsy * static_cast<float>(y - yy);
+              lo = std::min(lo, e);
+              hi = std::max(hi, e);
+            }
+            break;
+          }
+          if (k <= reach && flags_l[static_cast<std::size_t>(yy) * w + xx] == 2) {
+            closed = true;
+            break;
+          }
+        }
+        enclosed &= closed;
+        if (qx < 0) continue;
+        const float dq = snap[static_cast<std::size_t>(qy) * w + qx];
+        float sx = 0, sy = 0;
+        if (!LocalSlope(qx, qy, dq, &sx, &sy)) sx = sy = 0;
+        const float pred = dq + sx * static_cast<float>(x - qx) + sy * static_cast<float>(y - qy);
+        lo = std::min(lo, pred);
+        hi = std::max(hi, pred);
+        // The window sits on the neighbour's side (its centre up to r px
+        // toward it), inside both images.
+        const int cx = std::clamp(x + std::clamp(qx - x, -r, r), r + 1, w - r - 2);
+        const int cy = std::clamp(y + std::clamp(qy - y, -r, r), r, h - r - 1);
+        const float dc0 = pred + sx * static_cast<float>(cx - x) + sy * static_cast<float>(cy - y);
+        if (cx - dc0 < r + 2 || cx - dc0 > w - r - 3) continue;
+        float dc = dc0, corr, sigma;
+        if (!RefineSlanted(cx, cy, sx, sy, &dc, &corr, &sigma) || corr < config_.min_correlation ||
+            sigma > max_sigma)
+          continue;
+        const float d = dc + sx * static_cast<float>(x - cx) + sy * static_cast<float>(y - cy);
+        if (std::abs(d - pred) > 0.5f) continue;
+        const int xr0 = static_cast<int>(std::floor(static_cast<float>(x) - d));
+        if (xr0 < 0 || xr0 + 1 >= w) continue;
+        const std::uint8_t fr = flags_r[static_cast<std::size_t>(y) * w + xr0] |
+                                flags_r[static_cast<std::size_t>(y) * w + xr0 + 1];
+        if (fr & 1) continue;  // its match is unlit in the right image
+        const bool clipped = flags_l[static_cast<std::size_t>(y) * w + x] != 0 || fr != 0;
+        const float centre =
+            static_cast<float>(clipped ? UnclippedCentreCorrelation(x, y, d) : CentreCorrelation(x, y, d));
+        if (centre > best_corr) {
+          best_corr = centre;
+          best_d = d;
+        }
+      }
+      // Neighbours on two surfaces: the pixel lies at a depth edge, where it
+      // sees both, and its temporal code can match either (points on one
+      // projector plane share it). Left invalid.
+      if (!IsValidDisparity(best_d) || hi - lo > max_spread) continue;
+      const float xr = static_cast<float>(x) - best_d;
+      const bool no_window = x < r || x >= w - r || y < r || y >= h - r || xr < r + 1 || xr > w - r - 2;
+      if (!enclosed && !no_window) continue;
+      out[x] = best_d;
+      ++filled;
+    }
+  }
+  band.stats.filled = filled;
+}
+
+void SssdMatcher::RefineSlantedBand(Band& band) {
+  const int w = width_;
+  const float min_slope = static_cast<float>(config_.slant_min_slope);
+  int slanted = 0, recovered = 0;
+  for (int y = band.y0; y < band.y1; ++y) {
+    const float* p = pass1_.get() + static_cast<std::size_t>(y) * w;
+    const float* cand = cand_.get() + static_cast<std::size_t>(y) * w;
+    float* out = out_.row(y);
+    for (int x = 0; x < w; ++x) {
+      // Valid pixels, and those whose window matched but whose one-shift
+      // refinement or centre check failed: on a slanted surface that is the
+      // slant's doing, and the slanted window may measure them.
+      const bool valid = IsValidDisparity(p[x]);
+      if (!valid && !IsValidDisparity(cand[x])) continue;
+      const float d0 = valid ? p[x] : cand[x];
+      float sx, sy;
+      if (!LocalSlope(x, y, d0, &sx, &sy) || std::max(std::abs(sx), std::abs(sy)) < min_slope) continue;
+      float d = d0, sigma;
+      if (!RefineSlanted(x, y, sx, sy, &d, nullptr, &sigma) || std::abs(d - d0) > 1.0f) continue;  // keeps the first pass
+      if (!valid && CentreCorrelation(x, y, d) < config_.min_centre_correlation) continue;
+      out[x] = d;
+      sigma_[static_cast<std::size_t>(y) * w + x] = sigma;
+      ++slanted;
+      recovered += !valid;
+    }
+  }
+  band.stats.slanted = slanted;
+  band.stats.valid += recovered;
+  band.stats.weak_rejected -= recovered;
+}
+
+double SssdMatcher::UnclippedCentreCorrelation(int x, int y, float disparity) const {
+  const int w = width_, n = frames_, sat = config_.saturation_dn;
+  const double xr = x - static_cast<double>(disparity);
+  const int x0 = static_cast<int>(std::floor(xr));
+  if (x0 < 0 || x0 + 1 >= w) return -1.0;
+  const double f = xr - x0;
+  // Raw values of the frames in which the pixel and both right pixels it
+  // interpolates are below saturation; the correlation of their deviations.
+  double a[limits::kMaxPatternFrames], b[limits::kMaxPatternFrames];
+  int m = 0;
+  double sa = 0, sb = 0;
+  for (int t = 0; t < n; ++t) {
+    const int l = in_[0][t].row(y)[x], r0 = in_[1][t].row(y)[x0], r1 = in_[1][t].row(y)[x0 + 1];
+    if (l >= sat || r0 >= sat || r1 >= sat) continue;
+    a[m] = l;
+    b[m] = (1 - f) * r0 + f * r1;
+    sa += a[m];
+    sb += b[m];
+    ++m;
+  }
+  if (4 * m < 3 * n) return -1.0;  // at least three frames in four unclipped
+  sa /= m;
+  sb /= m;
+  double ab = 0, aa = 0, bb = 0;
+  for (int i = 0; i < m; ++i) {
+    ab += (a[i] - sa) * (b[i] - sb);
+    aa += (a[i] - sa) * (a[i] - sa);
+    bb += (b[i] - sb) * (b[i] - sb);
+  }
+  return aa > 0 && bb > 0 ? ab / std::sqrt(aa * bb) : -1.0;
+}
+
 double SssdMatcher::CentreCorrelation(int x, int y, float disparity) const {
   const int w = width_, fp = 2 * pairs_, n = frames_;
   const double xr = x - static_cast<double>(disparity);
@@ -747,16 +1065,17 @@ double SssdMatcher::CentreCorrelation(int x, int y, float disparity) const {
   return ll > 0 && rr > 0 ? lr / std::sqrt(static_cast<double>(ll) * rr) : -1.0;
 }
 
-bool SssdMatcher::RefineSymmetric(int x, int y, int d, float* disparity) const {
+bool SssdMatcher::RefineSymmetric(int x, int y, int d, float* disparity, float* sigma) const {
   const int dmin = config_.min_disparity, dmax = dmin + config_.num_disparities - 1;
   for (int attempt = 0; attempt < 2; ++attempt) {
-    double rg, gg;
-    GradientSums(x, y, d, &rg, &gg);
-    if (!(gg > 0)) return false;
+    GnSums g;
+    GradientSums(x, y, d, &g);
+    if (!(g.gg > 0)) return false;
     // r(delta) = res + delta g / 4 is zero at delta = -4 sum(res g) / sum(g g).
-    const double delta = -4.0 * rg / gg;
+    const double delta = -4.0 * g.rg / g.gg;
     if (std::abs(delta) <= 0.5 || (attempt == 1 && std::abs(delta) <= 0.75)) {
       *disparity = static_cast<float>(d + delta);
+      *sigma = DisparitySigma(g, 16.0);
       return true;
     }
     if (attempt == 1 || std::abs(delta) > 1.5) return false;
@@ -794,10 +1113,37 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
 
   for (int y = 0; y < height_; ++y)
     for (int x = 0; x < width_; ++x) disparity.row(y)[x] = kInvalidDisparity;
+  if (cand_) std::fill(cand_.get(), cand_.get() + static_cast<std::size_t>(width_) * height_, kInvalidDisparity);
   ex.Run(band_count_, BandTask, this);
+  for (int b = 0; b < band_count_; ++b) bands_[b].stats.slanted = 0;
+  if (pass1_) {
+    for (int y = 0; y < height_; ++y)
+      std::memcpy(pass1_.get() + static_cast<std::size_t>(y) * width_, disparity.row(y), sizeof(float) * width_);
+    ex.Run(band_count_, SlantTask, this);
+  }
 
   MatchStats total;
   if (config_.max_window_step_px > 0) total.step_rejected = RejectStepWindows();
+  if (sigma_ && config_.max_disparity_sigma_px > 0) {
+    // Too noisy to be a measurement (dark, low-contrast, defocused): invalid,
+    // not guessed. After the depth-edge guard, whose jumps need every pixel.
+    const float max_sigma = static_cast<float>(config_.max_disparity_sigma_px);
+    for (int y = 0; y < height_; ++y) {
+      float* row = disparity.row(y);
+      const float* sg = sigma_.get() + static_cast<std::size_t>(y) * width_;
+      for (int x = 0; x < width_; ++x)
+        if (IsValidDisparity(row[x]) && sg[x] > max_sigma) {
+          row[x] = kInvalidDisparity;
+          ++total.noisy_rejected;
+        }
+    }
+  }
+  for (int b = 0; b < band_count_; ++b) bands_[b].stats.filled = 0;
+  if (pass1_ && config_.fill_min_centre_correlation > 0) {
+    for (int y = 0; y < height_; ++y)
+      std::memcpy(pass1_.get() + static_cast<std::size_t>(y) * width_, disparity.row(y), sizeof(float) * width_);
+    ex.Run(band_count_, FillTask, this);
+  }
   total.unlit = prep_stats_[0].unlit;
   total.saturated = prep_stats_[0].saturated;
   for (int b = 0; b < band_count_; ++b) {
@@ -807,8 +1153,11 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
     total.edge_rejected += s.edge_rejected;
     total.weak_rejected += s.weak_rejected;
     total.flagged_rejected += s.flagged_rejected;
+    total.slanted += s.slanted;
+    total.filled += s.filled;
   }
-  total.valid -= total.step_rejected;
+  total.valid -= total.step_rejected + total.noisy_rejected;  // both come after the bands, on valid pixels
+  total.valid += total.filled;
   if (stats) *stats = total;
   return Status::Ok();
 }

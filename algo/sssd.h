@@ -92,6 +92,29 @@ struct SssdConfig {
   // pixels together. Their zeros meet real values in the other image and
   // bias the cost, by whole pixels next to a highlight clipped in one camera.
   int max_flagged_near = 5;
+  // With kSymmetricGradient: where the surface is slanted, the window's
+  // pixels lie at different disparities and one shift for the whole window
+  // is biased, most at the patterns' sharp wraps (a 45 degree plate: 0.2 px
+  // RMS against 0.06 px fronto-parallel). A pixel whose local disparity
+  // slope (a plane fitted to the first pass's disparities around it) reaches
+  // this many px per px in x or y is solved again with a slanted window: each
+  // window pixel is compared with the right image at its own disparity
+  // (linear interpolation), Gauss-Newton on the disparity with the slope held
+  // (0: off).
+  double slant_min_slope = 0.1;
+  // With slant_min_slope on: pixels left without a disparity but lit, next
+  // to valid ones (within window_radius + 1 px: the image border, the bands
+  // along depth edges and around highlights), are tried once more. Each
+  // nearest valid neighbour in 8 directions proposes its local plane; a
+  // slanted window on that neighbour's side of the pixel (inside both
+  // images) refines it, and the pixel's own temporal correlation at the
+  // result must reach this (the best proposal wins; 0: off).
+  double fill_min_centre_correlation = 0.9;
+  // With kSymmetricGradient: a disparity whose standard deviation, estimated
+  // from the window's residual and gradient energy (s^2 / sum(g g) of the
+  // Gauss-Newton step), exceeds this many px is rejected: too noisy to be a
+  // measurement (dark or low-contrast steel, defocus). 0: off.
+  double max_disparity_sigma_px = 0.09;
   SssdKernel kernel = SssdKernel::kAuto;
 };
 
@@ -104,6 +127,10 @@ struct MatchStats {
   int step_rejected = 0;  // window straddles a depth edge (max_window_step_px)
   int flagged_rejected = 0;  // too many unlit or saturated pixels in the windows (max_flagged_near)
   int weak_rejected = 0;  // correlation below min_correlation, not unique, refinement or centre check failed
+  int slanted = 0;        // valid pixels solved again with a slanted window (slant_min_slope), of them
+                          // some the one-shift refinement had rejected (no longer counted as weak)
+  int filled = 0;         // rejected pixels measured from a neighbour's plane (fill_min_centre_correlation)
+  int noisy_rejected = 0;  // estimated standard deviation above max_disparity_sigma_px
 };
 
 class SssdMatcher {
@@ -132,6 +159,20 @@ class SssdMatcher {
   };
   static void NormalizeTask(void* self, int camera);
   static void BandTask(void* self, int band);
+  static void SlantTask(void* self, int band);
+  // Solves the slanted pixels of a band's rows again (slant_min_slope); reads
+  // the first pass from pass1_, writes out_.
+  void RefineSlantedBand(Band& band);
+  // Local disparity slope at (x, y) of disparity dc: a plane fitted to pass1_ around it; false without one.
+  bool LocalSlope(int x, int y, float dc, float* sx, float* sy) const;
+  // Gauss-Newton on the disparity of left pixel (x, y) with the window slanted
+  // by (sx, sy) px per px, starting from d; false when it finds no gradient.
+  // window_corr (may be null): 1 - C / (E_L + E_R) of the window at the last step.
+  bool RefineSlanted(int x, int y, float sx, float sy, float* d, float* window_corr, float* sigma) const;
+  static void FillTask(void* self, int band);
+  // Tries the rejected lit pixels of a band's rows (and of the border rows
+  // for the first and last band) from their neighbours (fill_min_centre_correlation).
+  void FillBand(Band& band, bool first, bool last);
   // Rejects valid pixels whose window straddles a depth edge; returns how many.
   int RejectStepWindows();
   void Normalize(int camera);
@@ -139,12 +180,20 @@ class SssdMatcher {
   void MatchBand(Band& band);
   // Subpixel disparity of left pixel (x, y) around integer disparity d (see SubpixelMethod);
   // false when the window has no usable gradient.
-  bool RefineSymmetric(int x, int y, int d, float* disparity) const;
+  // sigma: the disparity's standard deviation estimated from the residual (px).
+  bool RefineSymmetric(int x, int y, int d, float* disparity, float* sigma) const;
   // Temporal correlation of left pixel (x, y) alone with the right image at
   // x - disparity (linear interpolation), -1 when undefined.
   double CentreCorrelation(int x, int y, float disparity) const;
+  // The same on the raw frames in which neither image clips (at least 3 in 4), -1 when undefined.
+  double UnclippedCentreCorrelation(int x, int y, float disparity) const;
   // Sums of r g and g g over the window at integer disparity d.
-  void GradientSums(int x, int y, int d, double* rg, double* gg) const;
+  struct GnSums {
+    double rg = 0, gg = 0, rr = 0;  // sum(res g), sum(g g), sum(res res)
+    int n = 0;                      // samples
+  };
+  void GradientSums(int x, int y, int d, GnSums* sums) const;
+  static float DisparitySigma(const GnSums& g, double scale);
 
   using UpdateKernel = void (*)(const std::int16_t*, const std::int16_t* const*, const std::int16_t*,
                                 const std::int16_t* const*, int, int, std::int32_t*);
@@ -165,6 +214,10 @@ class SssdMatcher {
   std::unique_ptr<std::int16_t[]> nrl_;
   std::unique_ptr<std::uint8_t[]> near_flagged_[2];
   std::unique_ptr<std::uint8_t[]> step_mask_;  // max_window_step_px: pixels to reject
+  // slant_min_slope: the first pass's disparities, and the refined (or
+  // parabola) disparity of matches the refinement or centre check rejected.
+  std::unique_ptr<float[]> pass1_, cand_;
+  std::unique_ptr<float[]> sigma_;  // kSymmetricGradient: each valid disparity's estimated deviation (px)
   std::unique_ptr<std::int32_t[]> energy_[2], energy_w_[2], erw_rev_;
   std::unique_ptr<std::uint8_t[]> flag_[2];
   std::unique_ptr<float[]> var_[2], mean_[2], tmpf_[2], rowf_[2];

@@ -109,6 +109,14 @@ Result<ScanConfig> ReadScanConfig(const YamlNode& root, const std::string& path)
     SH_ASSIGN_OR_RETURN(m.max_flagged_near, p.Integer("max_flagged_near", m.max_flagged_near));
     if (m.max_flagged_near < 0) return p.Error("max_flagged_near", "must be >= 0");
     if (m.max_window_step_px < 0) return p.Error("max_window_step_px", "must be >= 0 (0: off)");
+    SH_ASSIGN_OR_RETURN(m.slant_min_slope, p.Number("slant_min_slope", m.slant_min_slope));
+    if (m.slant_min_slope < 0) return p.Error("slant_min_slope", "must be >= 0 (0: off)");
+    SH_ASSIGN_OR_RETURN(m.max_disparity_sigma_px, p.Number("max_disparity_sigma_px", m.max_disparity_sigma_px));
+    if (m.max_disparity_sigma_px < 0) return p.Error("max_disparity_sigma_px", "must be >= 0 (0: off)");
+    SH_ASSIGN_OR_RETURN(m.fill_min_centre_correlation,
+                        p.Number("fill_min_centre_correlation", m.fill_min_centre_correlation));
+    if (m.fill_min_centre_correlation < 0 || m.fill_min_centre_correlation > 1)
+      return p.Error("fill_min_centre_correlation", "must be within 0..1 (0: off)");
     std::string subpixel = "symmetric_gradient";
     if (p.Has("subpixel")) {
       SH_ASSIGN_OR_RETURN(subpixel, p.String("subpixel"));

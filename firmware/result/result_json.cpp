@@ -61,6 +61,9 @@ Json ResultJson(const ResultInputs& in, const std::string& source) {
                 {"weak_rejected", r.match.weak_rejected},
                 {"step_rejected", r.match.step_rejected},
                 {"flagged_rejected", r.match.flagged_rejected},
+                {"slanted", r.match.slanted},
+                {"filled", r.match.filled},
+                {"noisy_rejected", r.match.noisy_rejected},
                 {"speckle_removed", r.speckle_removed}};
   j["mesh"] = {{"vertices", r.mesh_vertices}, {"faces", r.mesh_faces}};
   const WorkpieceStats& w = r.workpiece;

@@ -371,3 +371,152 @@ TEST(Sssd, ThreadedBandsGiveTheSameDisparityAsOneThread) {
 
 }  // namespace
 }  // namespace seamhead
+
+namespace seamhead {
+namespace {
+
+// A plane slanted in x: disparity d0 + s x at left pixel x, under dual
+// saw-tooth ramps (5 periods, rising and falling: the head's patterns) with
+// sharp wraps, each pixel the mean over its footprint, noise 1 DN.
+Sequence SlantedSawTooth(double d0, double s) {
+  const double periods[5] = {11.6, 23.2, 46.4, 92.8, 185.6};
+  auto f = [&](int t, double x) {
+    // The wrap falls over 1.5 px, about one projector pixel seen by the camera.
+    const double p = periods[t / 2], fall = 1.5 / p;
+    const double ph = x / p + 0.37 * t, u = ph - std::floor(ph);
+    const double saw = u < 1 - fall ? u / (1 - fall) : (1 - u) / fall;
+    return 40 + 170 * (t % 2 == 0 ? saw : 1 - saw);
+  };
+  Sequence seq(10);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0, 1.0);
+  constexpr int kSub = 16;
+  for (int t = 0; t < 10; ++t)
+    for (int y = 0; y < kH; ++y)
+      for (int x = 0; x < kW; ++x) {
+        double l = 0, r = 0;
+        for (int k = 0; k < kSub; ++k) {
+          const double o = (k + 0.5) / kSub - 0.5;
+          l += f(t, x + o);
+          r += f(t, (x + o + d0) / (1 - s));  // right x sees the left's (x + d0) / (1 - s)
+        }
+        seq.left[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(l / kSub + noise(rng)), 0L, 255L));
+        seq.right[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(r / kSub + noise(rng)), 0L, 255L));
+      }
+  seq.Views();
+  return seq;
+}
+
+TEST(Sssd, SlantedWindowRemovesTheBiasOfSteepSurfaces) {
+  // 0.2 px per px: a plate at 45 degrees at 600 mm on the head's rig. One
+  // shift for the whole 5x5 window is biased where a wrap crosses it.
+  const double d0 = 4, s = 0.2;
+  Sequence seq = SlantedSawTooth(d0, s);
+  double rms[2] = {}, valid[2] = {};
+  int slanted[2] = {};
+  for (int on = 0; on < 2; ++on) {
+    SssdConfig c;
+    c.min_disparity = 0;
+    c.num_disparities = 80;
+    c.slant_min_slope = on ? 0.05 : 0.0;
+    const MatchRun r = Match(seq, c);
+    ASSERT_TRUE(r.status.ok()) << r.status.message();
+    int n = 0, ok = 0;
+    double s2 = 0;
+    for (int y = 6; y < kH - 6; ++y)
+      for (int x = 40; x < kW - 8; ++x) {
+        ++n;
+        const float d = r.disp[y * kW + x];
+        if (!IsValidDisparity(d)) continue;
+        ++ok;
+        s2 += (d - (d0 + s * x)) * (d - (d0 + s * x));
+      }
+    valid[on] = static_cast<double>(ok) / n;
+    rms[on] = std::sqrt(s2 / std::max(ok, 1));
+    slanted[on] = r.stats.slanted;
+  }
+  RecordProperty("rms_fronto_parallel_px", std::to_string(rms[0]));
+  RecordProperty("rms_slanted_px", std::to_string(rms[1]));
+  std::printf("slanted plane 0.2 px/px: RMS %.4f px with one shift per window, %.4f px slanted (valid %.3f, %.3f)\n",
+              rms[0], rms[1], valid[0], valid[1]);
+  EXPECT_EQ(slanted[0], 0);
+  EXPECT_GT(slanted[1], (kH - 12) * (kW - 48) * 9 / 10);
+  EXPECT_GT(valid[1], 0.95);
+  EXPECT_LT(rms[1], 0.06);
+  EXPECT_LT(rms[1], 0.6 * rms[0]);
+}
+
+TEST(Sssd, FillMeasuresTheImageBorderFromTheNeighboursPlane) {
+  // The first pass cannot centre a window within window_radius of the border;
+  // the fill places it inside the image and continues the plane outward.
+  const double d0 = 4, s = 0.2;
+  Sequence seq = SlantedSawTooth(d0, s);
+  int border_valid[2] = {}, border_n = 0, border_bad = 0;
+  for (int on = 0; on < 2; ++on) {
+    SssdConfig c;
+    c.min_disparity = 0;
+    c.num_disparities = 80;
+    c.fill_min_centre_correlation = on ? 0.9 : 0.0;
+    const MatchRun r = Match(seq, c);
+    ASSERT_TRUE(r.status.ok()) << r.status.message();
+    if (on) EXPECT_GT(r.stats.filled, 0);
+    else EXPECT_EQ(r.stats.filled, 0);
+    for (int y = 0; y < kH; ++y)
+      for (int x = 40; x < kW - 8; ++x) {
+        if (y >= c.window_radius && y < kH - c.window_radius) continue;  // the top and bottom rows
+        border_n += on;
+        const float d = r.disp[y * kW + x];
+        if (!IsValidDisparity(d)) continue;
+        ++border_valid[on];
+        if (on && std::abs(d - (d0 + s * x)) > 0.5) ++border_bad;
+      }
+  }
+  EXPECT_EQ(border_valid[0], 0);
+  EXPECT_GT(border_valid[1], border_n * 9 / 10);
+  EXPECT_EQ(border_bad, 0);
+}
+
+TEST(Sssd, TooNoisyDisparitiesAreRejectedNotGuessed) {
+  // A dim texture (a fifth of the contrast) under 1 DN noise against the
+  // same texture at full contrast: the estimated deviation rejects most of
+  // the dim one's points and none of the bright one's; what the dim one keeps
+  // is no worse than the estimate allows.
+  Texture tex(8, 21);
+  int noisy[2] = {}, valid[2] = {};
+  double rms[2] = {};
+  for (int dim = 0; dim < 2; ++dim) {
+    Sequence seq(8);
+    const double k = dim ? 0.2 : 1.0;
+    seq.Fill([&](int t, double x, double y) { return 128 + k * (tex(t, x, y) - 128); }, 20.4);
+    SssdConfig c;
+    c.min_disparity = 10;
+    c.num_disparities = 40;
+    const MatchRun r = Match(seq, c);
+    ASSERT_TRUE(r.status.ok()) << r.status.message();
+    double v, worst;
+    Check(r, 20.4, &v, &worst, &rms[dim]);
+    noisy[dim] = r.stats.noisy_rejected;
+    valid[dim] = r.stats.valid;
+  }
+  EXPECT_EQ(noisy[0], 0);
+  EXPECT_GT(noisy[1], valid[1]) << "the dim texture's points are mostly too noisy";
+  EXPECT_LT(rms[1], 2.5 * 0.09);
+  EXPECT_LT(rms[0], 0.08);
+}
+
+TEST(Sssd, SlantedWindowLeavesFrontoParallelSurfacesAlone) {
+  Sequence seq = SlantedSawTooth(25.3, 0.0);
+  SssdConfig c;
+  c.min_disparity = 0;
+  c.num_disparities = 60;
+  const MatchRun r = Match(seq, c);
+  ASSERT_TRUE(r.status.ok()) << r.status.message();
+  EXPECT_LT(r.stats.slanted, r.stats.valid / 100);  // noise alone does not reach 0.05 px per px
+  double valid, worst, rms;
+  Check(r, 25.3, &valid, &worst, &rms);
+  EXPECT_GT(valid, 0.95);
+  EXPECT_LT(rms, 0.08);
+}
+
+}  // namespace
+}  // namespace seamhead

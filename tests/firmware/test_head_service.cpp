@@ -99,7 +99,7 @@ bool WaitState(const HeadService& s, HeadState state, std::chrono::milliseconds 
   return false;
 }
 
-std::vector<Job> Jobs() {
+[[maybe_unused]] std::vector<Job> Jobs() {
   std::vector<Job> jobs;
   jobs.push_back(Job{0, "plate", QuickScan()});
   Job narrow{5, "narrow range", QuickScan()};
@@ -115,7 +115,7 @@ TEST(HeadService, TriggerScansReportsExposureDoneBeforeTheResultAndRefusesWhileB
   TestTarget target;
   RecordingLink link;
   HeadService service(target, ServiceConfig{}, Jobs());
-  service.AddLink(&link);
+  ASSERT_TRUE(service.AddLink(&link).ok());
   ASSERT_TRUE(service.Start(0).ok());
   EXPECT_EQ(service.status().state, HeadState::kIdle);
   EXPECT_TRUE(service.status().ready);
@@ -261,7 +261,7 @@ TEST(HeadService, StopFinishesTheScanInProgressOrAbortsIt) {
     TestTarget target;
     RecordingLink link;
     HeadService service(target, ServiceConfig{}, Jobs());
-    service.AddLink(&link);
+    ASSERT_TRUE(service.AddLink(&link).ok());
     ASSERT_TRUE(service.Start(0).ok());
     ASSERT_EQ(service.Submit(CommandSource::kModbus, Cmd(CommandCode::kTrigger, 1)).reason, Refusal::kNone);
     std::this_thread::sleep_for(10ms);
@@ -374,7 +374,7 @@ TEST(HeadServiceNoAlloc, ScansThroughTheServiceAllocateNothingAfterStart) {
   ScanConfig full;  // every stage on: seams, workpiece, mesh
   jobs.push_back(Job{0, "full", full});
   HeadService service(target, ServiceConfig{}, jobs);
-  service.AddLink(&link);
+  ASSERT_TRUE(service.AddLink(&link).ok());
   ASSERT_TRUE(service.Start(0).ok());
   std::uint16_t seq = 0;
   auto scan = [&] {
