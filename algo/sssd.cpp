@@ -243,6 +243,9 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
   if (c.fill_min_centre_correlation < 0 || c.fill_min_centre_correlation > 1)
     return Status::Error(Code::kOutOfRange, "matcher.fill_min_centre_correlation = %g, must be 0..1 (0: off)",
                          c.fill_min_centre_correlation);
+  if (!(c.max_clipped_fraction >= 0 && c.max_clipped_fraction < 1))
+    return Status::Error(Code::kOutOfRange, "matcher.max_clipped_fraction = %g, must be 0..1 (below 1)",
+                         c.max_clipped_fraction);
   if (c.max_flagged_near < 0)
     return Status::Error(Code::kOutOfRange, "matcher.max_flagged_near = %d, must be >= 0", c.max_flagged_near);
   if (bands < 1 || bands > 64)
@@ -264,6 +267,7 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
     energy_[cam] = std::make_unique<std::int32_t[]>(px);
     energy_w_[cam] = std::make_unique<std::int32_t[]>(px);
     flag_[cam] = std::make_unique<std::uint8_t[]>(px);
+    clip_[cam] = std::make_unique<std::uint32_t[]>(px);
     var_[cam] = std::make_unique<float[]>(px);
     mean_[cam] = std::make_unique<float[]>(px);
     tmpf_[cam] = std::make_unique<float[]>(px);
@@ -278,10 +282,14 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
   sigma_.reset();
   nrl_.reset();
   for (auto& n : near_flagged_) n.reset();
+  for (auto& n : near_clip_) n.reset();
   if (c.max_window_step_px > 0) step_mask_ = std::make_unique<std::uint8_t[]>(px);
   if (c.subpixel == SubpixelMethod::kSymmetricGradient) {
     nrl_ = std::make_unique<std::int16_t[]>(px * 2 * max_pairs);
-    for (int cam = 0; cam < 2; ++cam) near_flagged_[cam] = std::make_unique<std::uint8_t[]>(px);
+    for (int cam = 0; cam < 2; ++cam) {
+      near_flagged_[cam] = std::make_unique<std::uint8_t[]>(px);
+      near_clip_[cam] = std::make_unique<std::uint8_t[]>(px);
+    }
     sigma_ = std::make_unique<float[]>(px);
     if (c.slant_min_slope > 0) {
       pass1_ = std::make_unique<float[]>(px);
@@ -328,6 +336,8 @@ void SssdMatcher::Normalize(int cam) {
   float* mean = mean_[cam].get();
   MatchStats& st = prep_stats_[cam];
   st = MatchStats{};
+  const bool symmetric = config_.subpixel == SubpixelMethod::kSymmetricGradient;
+  const int max_clipped = static_cast<int>(config_.max_clipped_fraction * n);
   // Pass 1: temporal mean, variance and validity of every pixel, a row at a
   // time with frames in the outer loop so the inner loops vectorize.
   std::int32_t* sum = rowbuf_[cam].get();
@@ -342,14 +352,42 @@ void SssdMatcher::Normalize(int cam) {
     }
     for (int t = 0; t < n; ++t) RowStats(frames[t].row(y), sum, sum2, lo, hi, w);
     const std::size_t row = static_cast<std::size_t>(y) * w;
+    std::uint32_t* clip = clip_[cam].get() + row;
+    const int sat = config_.saturation_dn;
+    for (int x = 0; x < w; ++x) clip[x] = 0;
+    for (int x = 0; x < w; ++x) {
+      if (hi[x] < sat) continue;
+      // Clipped in some frames: which, and the statistics of the others.
+      std::int32_t s = 0, s2 = 0, l = 255, u = 0, m = 0;
+      for (int t = 0; t < n; ++t) {
+        const std::int32_t v = frames[t].row(y)[x];
+        if (v >= sat) {
+          clip[x] |= 1u << t;
+          continue;
+        }
+        s += v;
+        s2 += v * v;
+        l = std::min(l, v);
+        u = std::max(u, v);
+        ++m;
+      }
+      if (symmetric && m >= n - max_clipped && m > 0) {  // matched on its unclipped frames
+        sum[x] = s * n / m;  // scaled to n frames: the mean and variance below are those of the m
+        sum2[x] = static_cast<std::int32_t>(static_cast<std::int64_t>(s2) * n / m);
+        lo[x] = l;
+        hi[x] = u;
+        ++st.partly_clipped;
+      }
+    }
     const float inv_n = 1.0f / n;
     for (int x = 0; x < w; ++x) {
       std::uint8_t flag = 0;
-      if (hi[x] >= config_.saturation_dn)
+      if (hi[x] >= sat)
         flag = 2;
       else if (hi[x] - lo[x] < config_.min_swing_dn)
         flag = 1;
       flags[row + x] = flag;
+      if (flag != 0) clip[x] = 0;  // only matched pixels carry a clip mask
       const float m = static_cast<float>(sum[x]) * inv_n;
       mean[row + x] = m;
       var[row + x] = flag == 0 ? std::max(0.0f, static_cast<float>(sum2[x]) * inv_n - m * m) : 0.0f;
@@ -418,6 +456,15 @@ void SssdMatcher::Normalize(int cam) {
         step = fp;
       }
       NormalizeRow(src, mean + row, scale, on, dst, step, energy + row, w);
+      if (t < n) {  // a clipped sample takes part in nothing: 0, as if the frame were absent
+        const std::uint32_t* clip = clip_[cam].get() + row;
+        for (int x = 0; x < w; ++x)
+          if ((clip[x] >> t) & 1u) {
+            const std::int32_t q = dst[x * step];
+            energy[row + x] -= q * q;
+            dst[x * step] = 0;
+          }
+      }
     }
   }
   BoxSum(energy, tmpi_[cam].get(), energy_w_[cam].get(), w, h, config_.window_radius);
@@ -434,7 +481,10 @@ void SssdMatcher::Normalize(int cam) {
     // near = flagged pixels in the window's rows and one column more on each
     // side (inside the image), at most 255.
     std::int32_t* cnt = tmpi_[cam].get();
-    for (std::size_t i = 0, n = static_cast<std::size_t>(w) * h; i < n; ++i) cnt[i] = flags[i] != 0;
+    // Both counts at once: flagged + 1024 x partly clipped (at most 255 each per box).
+    const std::uint32_t* clip = clip_[cam].get();
+    for (std::size_t i = 0, n = static_cast<std::size_t>(w) * h; i < n; ++i)
+      cnt[i] = (flags[i] != 0) + (clip[i] != 0 ? 1024 : 0);
     std::int32_t* box = energy;  // pass 3's energies are boxed already; reuse the buffer
     const int r = config_.window_radius;
     for (int y = 0; y < h; ++y) {  // horizontal counts over x - r - 1 .. x + r + 1
@@ -447,11 +497,13 @@ void SssdMatcher::Normalize(int cam) {
       }
     }
     std::uint8_t* clean = near_flagged_[cam].get();
+    std::uint8_t* clipped = near_clip_[cam].get();
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
         int s = 0;
         for (int yy = std::max(0, y - r); yy <= std::min(h - 1, y + r); ++yy) s += box[static_cast<std::size_t>(yy) * w + x];
-        clean[static_cast<std::size_t>(y) * w + x] = static_cast<std::uint8_t>(std::min(s, 255));
+        clean[static_cast<std::size_t>(y) * w + x] = static_cast<std::uint8_t>(std::min(s % 1024, 255));
+        clipped[static_cast<std::size_t>(y) * w + x] = static_cast<std::uint8_t>(std::min(s / 1024, 255));
       }
   }
   if (cam == 1) {
@@ -667,7 +719,8 @@ void SssdMatcher::GradientSums(int x, int y, int d, GnSums* out) const {
   const int xr = x - d;
   if (x - r - 1 >= 0 && x + r + 1 < w && xr - r - 1 >= 0 && xr + r + 1 < w &&
       near_flagged_[0][static_cast<std::size_t>(y) * w + x] == 0 &&
-      near_flagged_[1][static_cast<std::size_t>(y) * w + xr] == 0) {
+      near_flagged_[1][static_cast<std::size_t>(y) * w + xr] == 0 &&
+      near_clip_[0][static_cast<std::size_t>(y) * w + x] == 0 && near_clip_[1][static_cast<std::size_t>(y) * w + xr] == 0) {
     // No flagged pixel near either window: whole window rows at once.
     float acc[24] = {};
     for (int yy = y - r; yy <= y + r; ++yy) {
@@ -698,9 +751,14 @@ void SssdMatcher::GradientSums(int x, int y, int d, GnSums* out) const {
       if (xl < 1 || xl + 1 >= w || xr < 1 || xr + 1 >= w) continue;
       // Central differences need valid neighbours in both images.
       if ((fl[xl - 1] | fl[xl] | fl[xl + 1] | fr[xr - 1] | fr[xr] | fr[xr + 1]) != 0) continue;
+      // Frames clipped in any of the six pixels are left out of both images' sums.
+      const std::uint32_t* cl = clip_[0].get() + static_cast<std::size_t>(yy) * w;
+      const std::uint32_t* cr = clip_[1].get() + static_cast<std::size_t>(yy) * w;
+      const std::uint32_t skip = cl[xl - 1] | cl[xl] | cl[xl + 1] | cr[xr - 1] | cr[xr] | cr[xr + 1];
       const std::int16_t* l = &nl_[(static_cast<std::size_t>(yy) * w + xl) * fp];
       const std::size_t k = static_cast<std::size_t>(margin_ + (w - 1 - xr));  // reversed: x + 1 is k - 1
       for (int t = 0; t < n; ++t) {
+        if ((skip >> t) & 1u) continue;
         const std::int16_t* q = &nr_[((static_cast<std::size_t>(t / 2) * h + yy) * rrow_ + k) * 2 + (t & 1)];
         // g = 4 x the mean of both central differences; res = nL - nR.
         const float g = static_cast<float>(l[t + fp] - l[t - fp] + q[-2] - q[2]);
@@ -708,8 +766,8 @@ void SssdMatcher::GradientSums(int x, int y, int d, GnSums* out) const {
         rg += res * g;
         gg += g * g;
         rr += res * res;
+        ++count;
       }
-      count += n;
     }
   }
   *out = GnSums{rg, gg, rr, count};
@@ -811,6 +869,8 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
   const int w = width_, h = height_, r = config_.window_radius, fp = 2 * pairs_, n = frames_;
   const std::uint8_t* flags_l = flag_[0].get();
   const std::uint8_t* flags_r = flag_[1].get();
+  const std::uint32_t* clip_l = clip_[0].get();
+  const std::uint32_t* clip_r = clip_[1].get();
   // In the right image the slanted surface is stretched by 1 / (1 - sx):
   // the left's gradient, divided by that, estimates the right's, and the mean
   // of both is the symmetric gradient (as in RefineSymmetric).
@@ -837,17 +897,22 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
         const float f = pos - static_cast<float>(x0), g0 = 1.0f - f;
         const std::int16_t* __restrict l = &nl_[(row + xl) * fp];
         const std::int16_t* __restrict q = &nrl_[(row + x0) * fp];
+        const std::uint32_t skip = clip_l[row + xl - 1] | clip_l[row + xl] | clip_l[row + xl + 1] |
+                                   clip_r[row + x0 - 1] | clip_r[row + x0] | clip_r[row + x0 + 1] |
+                                   clip_r[row + x0 + 2];
         for (int t = 0; t < n; ++t) {
+          const float on = static_cast<float>(((skip >> t) & 1u) ^ 1u);  // 0 for frames clipped near either
           const float qm = q[t - fp], q0 = q[t], q1 = q[t + fp], q2 = q[t + 2 * fp];
           const float rv = q0 + f * (q1 - q0);
           // Interpolated central differences (half of each: derivatives per px).
           const float gr = 0.5f * (g0 * (q1 - qm) + f * (q2 - q0));
           const float g = 0.5f * gr + lscale * 0.5f * static_cast<float>(l[t + fp] - l[t - fp]);
-          const float res = static_cast<float>(l[t]) - rv;
-          rgt[t] += res * g;
-          ggt[t] += g * g;
+          const float res = on * (static_cast<float>(l[t]) - rv);
+          const float gw = on * g;
+          rgt[t] += res * gw;
+          ggt[t] += gw * gw;
           rrt[t] += res * res;
-          et[t] += static_cast<float>(l[t]) * static_cast<float>(l[t]) + rv * rv;
+          et[t] += on * (static_cast<float>(l[t]) * static_cast<float>(l[t]) + rv * rv);
         }
       }
     }
@@ -945,10 +1010,16 @@ void SssdMatcher::FillBand(Band& band, bool first, bool last) {
         hi = std::max(hi, pred);
         // The window sits on the neighbour's side (its centre up to r px
         // toward it), inside both images.
-        const int cx = std::clamp(x + std::clamp(qx - x, -r, r), r + 1, w - r - 2);
+        int cx = std::clamp(x + std::clamp(qx - x, -r, r), r + 1, w - r - 2);
         const int cy = std::clamp(y + std::clamp(qy - y, -r, r), r, h - r - 1);
+        // Next to the right image's border, up to 2r px further in, so that
+        // its window there fits too.
+        const float xr_pred = static_cast<float>(x) - pred;
+        if (xr_pred < r + 1) cx = std::min(std::max(cx, x + static_cast<int>(std::ceil(r + 1 - xr_pred))), x + 2 * r);
+        if (xr_pred > w - r - 2) cx = std::max(std::min(cx, x - static_cast<int>(std::ceil(xr_pred - (w - r - 2)))), x - 2 * r);
+        cx = std::clamp(cx, r + 1, w - r - 2);
         const float dc0 = pred + sx * static_cast<float>(cx - x) + sy * static_cast<float>(cy - y);
-        if (cx - dc0 < r + 2 || cx - dc0 > w - r - 3) continue;
+        if (cx - dc0 < r + 1 || cx - dc0 > w - r - 2) continue;
         float dc = dc0, corr, sigma;
         if (!RefineSlanted(cx, cy, sx, sy, &dc, &corr, &sigma) || corr < config_.min_correlation ||
             sigma > max_sigma)
@@ -1055,8 +1126,10 @@ double SssdMatcher::CentreCorrelation(int x, int y, float disparity) const {
   const std::int16_t* l = &nl_[(row + x) * fp];
   const std::int16_t* q0 = &nrl_[(row + x0) * fp];
   const std::int16_t* q1 = q0 + fp;
+  const std::uint32_t skip = clip_[0][row + x] | clip_[1][row + x0] | clip_[1][row + x0 + 1];
   float lr = 0, ll = 0, rr = 0;
   for (int t = 0; t < n; ++t) {
+    if ((skip >> t) & 1u) continue;  // frames clipped in either image say nothing
     const float a = l[t], b = (1 - f) * q0[t] + f * q1[t];
     lr += a * b;
     ll += a * a;
@@ -1145,6 +1218,7 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
     ex.Run(band_count_, FillTask, this);
   }
   total.unlit = prep_stats_[0].unlit;
+  total.partly_clipped = prep_stats_[0].partly_clipped;
   total.saturated = prep_stats_[0].saturated;
   for (int b = 0; b < band_count_; ++b) {
     const MatchStats& s = bands_[b].stats;

@@ -92,6 +92,15 @@ struct SssdConfig {
   // pixels together. Their zeros meet real values in the other image and
   // bias the cost, by whole pixels next to a highlight clipped in one camera.
   int max_flagged_near = 5;
+  // With kSymmetricGradient: a pixel clipped (at or above saturation_dn) in
+  // at most this fraction of its frames is not rejected but matched on the
+  // frames in which neither image clips: its mean and deviation come from its
+  // unclipped frames, its clipped samples are 0 in the integer search (as if
+  // absent), and the subpixel step, the centre check, the slanted window, the
+  // noise guard and the fill leave every frame clipped in either image out of
+  // both images' sums. Above it the pixel is saturated (0: any clipped frame
+  // saturates it).
+  double max_clipped_fraction = 0.25;
   // With kSymmetricGradient: where the surface is slanted, the window's
   // pixels lie at different disparities and one shift for the whole window
   // is biased, most at the patterns' sharp wraps (a 45 degree plate: 0.2 px
@@ -122,6 +131,7 @@ struct MatchStats {
   int valid = 0;          // pixels with a disparity
   int unlit = 0;          // left pixels rejected for too small a temporal swing
   int saturated = 0;      // left pixels rejected for saturation
+  int partly_clipped = 0;  // left pixels clipped in some frames, matched on the others (max_clipped_fraction)
   int lr_rejected = 0;    // failed the left-right check
   int edge_rejected = 0;  // minimum at the edge of the search range, or unmatched
   int step_rejected = 0;  // window straddles a depth edge (max_window_step_px)
@@ -213,6 +223,8 @@ class SssdMatcher {
   // saturated pixels the (2r+1) rows x (2r+3) columns around a pixel hold.
   std::unique_ptr<std::int16_t[]> nrl_;
   std::unique_ptr<std::uint8_t[]> near_flagged_[2];
+  std::unique_ptr<std::uint8_t[]> near_clip_[2];  // the same count of partly clipped pixels
+  std::unique_ptr<std::uint32_t[]> clip_[2];      // per pixel: bit t = frame t clipped (matched pixels only)
   std::unique_ptr<std::uint8_t[]> step_mask_;  // max_window_step_px: pixels to reject
   // slant_min_slope: the first pass's disparities, and the refined (or
   // parabola) disparity of matches the refinement or centre check rejected.

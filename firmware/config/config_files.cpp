@@ -107,6 +107,9 @@ Result<ScanConfig> ReadScanConfig(const YamlNode& root, const std::string& path)
       return p.Error("min_centre_correlation", "must be within -1..1");
     SH_ASSIGN_OR_RETURN(m.max_window_step_px, p.Number("max_window_step_px", m.max_window_step_px));
     SH_ASSIGN_OR_RETURN(m.max_flagged_near, p.Integer("max_flagged_near", m.max_flagged_near));
+    SH_ASSIGN_OR_RETURN(m.max_clipped_fraction, p.Number("max_clipped_fraction", m.max_clipped_fraction));
+    if (m.max_clipped_fraction < 0 || m.max_clipped_fraction >= 1)
+      return p.Error("max_clipped_fraction", "must be within 0..1 (below 1)");
     if (m.max_flagged_near < 0) return p.Error("max_flagged_near", "must be >= 0");
     if (m.max_window_step_px < 0) return p.Error("max_window_step_px", "must be >= 0 (0: off)");
     SH_ASSIGN_OR_RETURN(m.slant_min_slope, p.Number("slant_min_slope", m.slant_min_slope));

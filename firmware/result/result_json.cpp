@@ -56,6 +56,7 @@ Json ResultJson(const ResultInputs& in, const std::string& source) {
   j["match"] = {{"valid", r.match.valid},
                 {"unlit", r.match.unlit},
                 {"saturated", r.match.saturated},
+                {"partly_clipped", r.match.partly_clipped},
                 {"lr_rejected", r.match.lr_rejected},
                 {"edge_rejected", r.match.edge_rejected},
                 {"weak_rejected", r.match.weak_rejected},

@@ -504,6 +504,50 @@ TEST(Sssd, TooNoisyDisparitiesAreRejectedNotGuessed) {
   EXPECT_LT(rms[0], 0.08);
 }
 
+TEST(Sssd, PixelsClippedInSomeFramesAreMatchedOnTheOthers) {
+  // A highlight clips one frame of eight in a 30 x 30 px block of the left
+  // image, another frame in a block of the right: matched on the frames in
+  // which neither clips, as exactly as their neighbours; with
+  // max_clipped_fraction 0 the blocks are rejected as saturated.
+  Texture tex(8, 31);
+  Sequence seq(8);
+  seq.Fill([&](int t, double x, double y) { return tex(t, x, y); }, 20.6);
+  for (int y = 30; y < 60; ++y)
+    for (int x = 150; x < 180; ++x) {
+      seq.left[2][y * kW + x] = 255;
+      seq.right[5][y * kW + x + 40] = 255;  // right pixel x + 40 is seen by left x + 60
+    }
+  seq.Views();
+  int valid[2] = {}, n = 0, partly = 0;
+  double worst = 0, s2 = 0;
+  for (int on = 0; on < 2; ++on) {
+    SssdConfig c;
+    c.min_disparity = 10;
+    c.num_disparities = 40;
+    c.max_clipped_fraction = on ? 0.25 : 0.0;
+    const MatchRun r = Match(seq, c);
+    ASSERT_TRUE(r.status.ok()) << r.status.message();
+    if (on) partly = r.stats.partly_clipped;
+    for (int y = 32; y < 58; ++y)
+      for (int x : {152, 160, 170, 177, 212, 220, 230, 237}) {  // inside both blocks
+        n += on;
+        const float d = r.disp[y * kW + x];
+        if (!IsValidDisparity(d)) continue;
+        ++valid[on];
+        if (!on) continue;
+        worst = std::max(worst, std::abs(d - 20.6));
+        s2 += (d - 20.6) * (d - 20.6);
+      }
+  }
+  EXPECT_EQ(partly, 900);
+  EXPECT_LT(valid[0], n / 10);
+  EXPECT_GT(valid[1], n * 95 / 100);
+  // Each image is normalized over its own unclipped frames, so the pair's
+  // common frames differ by a small offset: slightly noisier than outside.
+  EXPECT_LT(worst, 0.35);
+  EXPECT_LT(std::sqrt(s2 / std::max(valid[1], 1)), 0.1);
+}
+
 TEST(Sssd, SlantedWindowLeavesFrontoParallelSurfacesAlone) {
   Sequence seq = SlantedSawTooth(25.3, 0.0);
   SssdConfig c;

@@ -67,9 +67,9 @@ int main(int argc, char** argv) {
     const MatchStats& m = run->scan.match;
     std::fprintf(stderr,
                  "[accuracy] %s: seamhead match %.0f ms (valid %d, unlit %d, saturated %d, lr %d, edge %d, weak %d, "
-                 "step %d, flagged %d, speckle %d; slanted %d, filled %d, noisy %d), oracle %.0f ms\n",
+                 "step %d, flagged %d, speckle %d; slanted %d, filled %d, noisy %d, partly clipped %d), oracle %.0f ms\n",
                  path.c_str(), run->scan.ms.match, m.valid, m.unlit, m.saturated, m.lr_rejected, m.edge_rejected,
-                 m.weak_rejected, m.step_rejected, m.flagged_rejected, run->scan.speckle_removed, m.slanted, m.filled, m.noisy_rejected, run->oracle_ms);
+                 m.weak_rejected, m.step_rejected, m.flagged_rejected, run->scan.speckle_removed, m.slanted, m.filled, m.noisy_rejected, m.partly_clipped, run->oracle_ms);
     if (const char* dump = std::getenv("SEAMHEAD_ACCURACY_DUMP")) {  // for a closer look: raw float images
       const std::string base = std::string(dump) + "/" + Name(path);
       (void)tools::WriteFloatImage(base + "_ours.f32", run->ours.view());

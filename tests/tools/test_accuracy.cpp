@@ -48,11 +48,12 @@ void ExpectBeatsOracle(const char* scene, const test::AccuracyRun& run, int min_
                 scene, surf[k].name.c_str(), ours.rms_mm, oracle.rms_mm, common, oracle_common,
                 common / oracle_common, ours.mean_signed_mm, ours.bad_1mm_fraction, oracle.bad_1mm_fraction,
                 ours.valid_fraction, oracle.valid_fraction);
-    // Issue 12 asks for a valid fraction >= the oracle's; not met (docs/accuracy.md):
-    // saturated pixels are rejected, not matched on their unclipped frames. This
-    // floor only guards against a matcher that rejects more than it does today.
+    // Issue 12 asks for a valid fraction >= the oracle's; not met on most
+    // surfaces (docs/accuracy.md: 0.97-1.00 of the oracle's; pixels clipped in
+    // more than a quarter of the frames, the noise guard's, the bands along
+    // depth edges). This floor guards against rejecting more than today.
     EXPECT_GT(ours.points, 1000) << scene << " " << surf[k].name;
-    EXPECT_GE(ours.valid_fraction, 0.9 * oracle.valid_fraction) << scene << " " << surf[k].name;
+    EXPECT_GE(ours.valid_fraction, 0.95 * oracle.valid_fraction) << scene << " " << surf[k].name;
     EXPECT_LE(common, 0.6 * oracle_common) << scene << " " << surf[k].name;
     EXPECT_LE(ours.rms_mm, 0.6 * oracle.rms_mm) << scene << " " << surf[k].name;
     EXPECT_LE(ours.bad_1mm_fraction, std::max(oracle.bad_1mm_fraction, 1e-5)) << scene << " " << surf[k].name;
