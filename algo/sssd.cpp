@@ -1032,8 +1032,14 @@ void SssdMatcher::FillBand(Band& band, bool first, bool last) {
                                 flags_r[static_cast<std::size_t>(y) * w + xr0 + 1];
         if (fr & 1) continue;  // its match is unlit in the right image
         const bool clipped = flags_l[static_cast<std::size_t>(y) * w + x] != 0 || fr != 0;
-        const float centre =
-            static_cast<float>(clipped ? UnclippedCentreCorrelation(x, y, d) : CentreCorrelation(x, y, d));
+        auto corr_at = [&](float dd) {
+          return static_cast<float>(clipped ? UnclippedCentreCorrelation(x, y, dd) : CentreCorrelation(x, y, dd));
+        };
+        const float centre = corr_at(d);
+        // The pixel's own correlation must peak there, not a pixel either
+        // side: in a slit or beside a step the neighbours' plane is near, not
+        // right, and a saw-tooth code a pixel or two off still correlates well.
+        if (centre <= best_corr || corr_at(d - 1.0f) >= centre || corr_at(d + 1.0f) >= centre) continue;
         if (centre > best_corr) {
           best_corr = centre;
           best_d = d;

@@ -106,6 +106,24 @@ void Check(const MatchRun& r, double truth, double* valid, double* max_err, doub
   *rms = ok ? std::sqrt(s2 / ok) : 1e9;
 }
 
+// Valid fraction and RMS error over x in [x0, x1), y in [y0, y1) against
+// a true disparity that depends on x.
+void RegionStats(const MatchRun& r, int x0, int x1, int y0, int y1, const std::function<double(int)>& truth,
+                 double* valid, double* rms) {
+  int n = 0, ok = 0;
+  double s2 = 0;
+  for (int y = y0; y < y1; ++y)
+    for (int x = x0; x < x1; ++x) {
+      ++n;
+      const float d = r.disp[y * kW + x];
+      if (!IsValidDisparity(d)) continue;
+      ++ok;
+      s2 += (d - truth(x)) * (d - truth(x));
+    }
+  *valid = static_cast<double>(ok) / n;
+  *rms = std::sqrt(s2 / std::max(ok, 1));
+}
+
 TEST(Sssd, RecoversSubpixelDisparityOfRandomTexture) {
   // Noise sigma 1 DN in both images. The Cramer-Rao bound for this texture
   // and a 5x5x8 window is about 0.04 px; the parabola reaches it at half
@@ -151,21 +169,9 @@ TEST(Sssd, NegativeDisparitiesOfVergedRigs) {
   c.num_disparities = 40;
   const MatchRun r = Match(s, c);
   ASSERT_TRUE(r.status.ok());
-  double valid, worst, rms;
+  double valid, rms;
   // Interior check region must be fully matchable: right x = x + 12.6.
-  int n = 0, ok = 0;
-  double s2 = 0;
-  for (int y = 4; y < kH - 4; ++y)
-    for (int x = 8; x < kW - 30; ++x) {
-      ++n;
-      const float d = r.disp[y * kW + x];
-      if (!IsValidDisparity(d)) continue;
-      ++ok;
-      s2 += (d + 12.6) * (d + 12.6);
-    }
-  valid = static_cast<double>(ok) / n;
-  rms = std::sqrt(s2 / std::max(ok, 1));
-  (void)worst;
+  RegionStats(r, 8, kW - 30, 4, kH - 4, [](int) { return -12.6; }, &valid, &rms);
   EXPECT_GT(valid, 0.98);
   EXPECT_LT(rms, 0.08);
 }
@@ -421,18 +427,7 @@ TEST(Sssd, SlantedWindowRemovesTheBiasOfSteepSurfaces) {
     c.slant_min_slope = on ? 0.05 : 0.0;
     const MatchRun r = Match(seq, c);
     ASSERT_TRUE(r.status.ok()) << r.status.message();
-    int n = 0, ok = 0;
-    double s2 = 0;
-    for (int y = 6; y < kH - 6; ++y)
-      for (int x = 40; x < kW - 8; ++x) {
-        ++n;
-        const float d = r.disp[y * kW + x];
-        if (!IsValidDisparity(d)) continue;
-        ++ok;
-        s2 += (d - (d0 + s * x)) * (d - (d0 + s * x));
-      }
-    valid[on] = static_cast<double>(ok) / n;
-    rms[on] = std::sqrt(s2 / std::max(ok, 1));
+    RegionStats(r, 40, kW - 8, 6, kH - 6, [&](int x) { return d0 + s * x; }, &valid[on], &rms[on]);
     slanted[on] = r.stats.slanted;
   }
   RecordProperty("rms_fronto_parallel_px", std::to_string(rms[0]));
