@@ -952,17 +952,22 @@ void SssdMatcher::FillBand(Band& band, bool first, bool last) {
   int filled = 0;
   const int y_begin = first ? 0 : band.y0, y_end = last ? h : band.y1;
   static constexpr int kDir[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {-1, -1}, {1, -1}, {-1, 1}};
+  struct Proposal {
+    int qx, qy;
+    float sx, sy, pred;
+  };
   for (int y = y_begin; y < y_end; ++y) {
     const float* srow = snap + static_cast<std::size_t>(y) * w;
+    const float* sg = sigma_.get() + static_cast<std::size_t>(y) * w;
     float* out = out_.row(y);
     for (int x = 0; x < w; ++x) {
       // Unlit pixels have nothing to match; saturated ones are matched on
-      // the frames in which neither image clips.
-      if (IsValidDisparity(srow[x]) || flags_l[static_cast<std::size_t>(y) * w + x] == 1) continue;
-      // Hypotheses: the nearest valid pixel in each of 8 directions within
+      // the frames in which neither image clips; those the noise guard
+      // rejected were measured and found too noisy.
+      if (IsValidDisparity(srow[x]) || flags_l[static_cast<std::size_t>(y) * w + x] == 1 || sg[x] > max_sigma)
+        continue;
+      // Proposals: the nearest valid pixel in each of 8 directions within
       // reach, continued to (x, y) along its local plane.
-      float best_corr = min_centre, best_d = kInvalidDisparity;
-      float lo = 1e30f, hi = -1e30f;  // the proposals' spread
       // A direction is closed when it finds a valid pixel within 4x reach
       // (nearer ones propose, farther ones only join the spread check), a
       // saturated pixel within reach (a highlight, not a depth edge) or the
@@ -970,9 +975,11 @@ void SssdMatcher::FillBand(Band& band, bool first, bool last) {
       // pixels of one surface), unless the pixel lies where no window fits
       // (within the window radius of either image's border): not at the end
       // of a band of invalid pixels that may hide a depth edge.
+      Proposal props[8];
+      int np = 0;
+      float lo = 1e30f, hi = -1e30f;  // the spread of the surfaces around
       bool enclosed = true;
       for (const auto& dir : kDir) {
-        int qx = -1, qy = -1;
         bool closed = false;
         for (int k = 1; k <= far; ++k) {
           const int xx = x + k * dir[0], yy = y + k * dir[1];
@@ -983,16 +990,12 @@ void SssdMatcher::FillBand(Band& band, bool first, bool last) {
           const float dv = snap[static_cast<std::size_t>(yy) * w + xx];
           if (IsValidDisparity(dv)) {
             closed = true;
-            if (k <= reach) {  // near enough to propose
-              qx = xx;
-              qy = yy;
-            } else {  // farther: only its surface counts toward the spread
-              float fsx = 0, fsy = 0;
-              if (!LocalSlope(xx, yy, dv, &fsx, &fsy)) fsx = fsy = 0;
-              const float e = dv + fsx * static_cast<float>(x - xx) + fsy * static_cast<float>(y - yy);
-              lo = std::min(lo, e);
-              hi = std::max(hi, e);
-            }
+            float sx = 0, sy = 0;
+            if (!LocalSlope(xx, yy, dv, &sx, &sy)) sx = sy = 0;
+            const float e = dv + sx * static_cast<float>(x - xx) + sy * static_cast<float>(y - yy);
+            lo = std::min(lo, e);
+            hi = std::max(hi, e);
+            if (k <= reach) props[np++] = Proposal{xx, yy, sx, sy, e};  // near enough to propose
             break;
           }
           if (k <= reach && flags_l[static_cast<std::size_t>(yy) * w + xx] == 2) {
@@ -1001,17 +1004,24 @@ void SssdMatcher::FillBand(Band& band, bool first, bool last) {
           }
         }
         enclosed &= closed;
-        if (qx < 0) continue;
-        const float dq = snap[static_cast<std::size_t>(qy) * w + qx];
-        float sx = 0, sy = 0;
-        if (!LocalSlope(qx, qy, dq, &sx, &sy)) sx = sy = 0;
-        const float pred = dq + sx * static_cast<float>(x - qx) + sy * static_cast<float>(y - qy);
-        lo = std::min(lo, pred);
-        hi = std::max(hi, pred);
+      }
+      // Neighbours on two surfaces: the pixel lies at a depth edge, where it
+      // sees both, and its temporal code can match either (points on one
+      // projector plane share it). Left invalid.
+      if (np == 0 || hi - lo > max_spread) continue;
+      auto no_window = [&](float d) {
+        const float xr = static_cast<float>(x) - d;
+        return x < r || x >= w - r || y < r || y >= h - r || xr < r + 1 || xr > w - r - 2;
+      };
+      if (!enclosed && !no_window(lo) && !no_window(hi)) continue;
+      float best_corr = min_centre, best_d = kInvalidDisparity;
+      for (int i = 0; i < np; ++i) {
+        const Proposal& pr = props[i];
+        const float sx = pr.sx, sy = pr.sy, pred = pr.pred;
         // The window sits on the neighbour's side (its centre up to r px
         // toward it), inside both images.
-        int cx = std::clamp(x + std::clamp(qx - x, -r, r), r + 1, w - r - 2);
-        const int cy = std::clamp(y + std::clamp(qy - y, -r, r), r, h - r - 1);
+        int cx = std::clamp(x + std::clamp(pr.qx - x, -r, r), r + 1, w - r - 2);
+        const int cy = std::clamp(y + std::clamp(pr.qy - y, -r, r), r, h - r - 1);
         // Next to the right image's border, up to 2r px further in, so that
         // its window there fits too.
         const float xr_pred = static_cast<float>(x) - pred;
@@ -1040,18 +1050,10 @@ void SssdMatcher::FillBand(Band& band, bool first, bool last) {
         // side: in a slit or beside a step the neighbours' plane is near, not
         // right, and a saw-tooth code a pixel or two off still correlates well.
         if (centre <= best_corr || corr_at(d - 1.0f) >= centre || corr_at(d + 1.0f) >= centre) continue;
-        if (centre > best_corr) {
-          best_corr = centre;
-          best_d = d;
-        }
+        best_corr = centre;
+        best_d = d;
       }
-      // Neighbours on two surfaces: the pixel lies at a depth edge, where it
-      // sees both, and its temporal code can match either (points on one
-      // projector plane share it). Left invalid.
-      if (!IsValidDisparity(best_d) || hi - lo > max_spread) continue;
-      const float xr = static_cast<float>(x) - best_d;
-      const bool no_window = x < r || x >= w - r || y < r || y >= h - r || xr < r + 1 || xr > w - r - 2;
-      if (!enclosed && !no_window) continue;
+      if (!IsValidDisparity(best_d) || (!enclosed && !no_window(best_d))) continue;
       out[x] = best_d;
       ++filled;
     }
@@ -1062,6 +1064,8 @@ void SssdMatcher::FillBand(Band& band, bool first, bool last) {
 void SssdMatcher::RefineSlantedBand(Band& band) {
   const int w = width_;
   const float min_slope = static_cast<float>(config_.slant_min_slope);
+  const int quick = config_.window_radius + 1;
+  const float quick_limit = 0.8f * min_slope * 2 * quick;  // 0.8 of the slope over 2 quick px
   int slanted = 0, recovered = 0;
   for (int y = band.y0; y < band.y1; ++y) {
     const float* p = pass1_.get() + static_cast<std::size_t>(y) * w;
@@ -1074,6 +1078,15 @@ void SssdMatcher::RefineSlantedBand(Band& band) {
       const bool valid = IsValidDisparity(p[x]);
       if (!valid && !IsValidDisparity(cand[x])) continue;
       const float d0 = valid ? p[x] : cand[x];
+      if (x >= quick && x + quick < w && y >= quick && y + quick < height_) {
+        // Most pixels are far from slanted: differences across +-(r + 1) px
+        // say so without the plane fit (their noise is about 0.015 px/px).
+        const float xm = p[x - quick], xp = p[x + quick];
+        const float ym = p[x - static_cast<std::ptrdiff_t>(quick) * w], yp = p[x + static_cast<std::ptrdiff_t>(quick) * w];
+        if (IsValidDisparity(xm) && IsValidDisparity(xp) && IsValidDisparity(ym) && IsValidDisparity(yp) &&
+            std::abs(xp - xm) < quick_limit && std::abs(yp - ym) < quick_limit)
+          continue;
+      }
       float sx, sy;
       if (!LocalSlope(x, y, d0, &sx, &sy) || std::max(std::abs(sx), std::abs(sy)) < min_slope) continue;
       float d = d0, sigma;
@@ -1193,6 +1206,7 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
   for (int y = 0; y < height_; ++y)
     for (int x = 0; x < width_; ++x) disparity.row(y)[x] = kInvalidDisparity;
   if (cand_) std::fill(cand_.get(), cand_.get() + static_cast<std::size_t>(width_) * height_, kInvalidDisparity);
+  if (sigma_) std::fill(sigma_.get(), sigma_.get() + static_cast<std::size_t>(width_) * height_, 0.0f);
   ex.Run(band_count_, BandTask, this);
   for (int b = 0; b < band_count_; ++b) bands_[b].stats.slanted = 0;
   if (pass1_) {
