@@ -16,6 +16,7 @@
 namespace seamhead {
 namespace {
 
+static_assert(limits::kMaxPatternFrames <= 32, "SssdMatcher::clip_ holds one bit per frame");
 constexpr float kNormScale = 64.0f;  // normalized intensity unit: 1 deviation = 64
 constexpr std::int32_t kInfCost = INT32_MAX;
 
@@ -240,7 +241,7 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
   if (!(c.max_disparity_sigma_px >= 0))
     return Status::Error(Code::kOutOfRange, "matcher.max_disparity_sigma_px = %g, must be >= 0 (0: off)",
                          c.max_disparity_sigma_px);
-  if (c.fill_min_centre_correlation < 0 || c.fill_min_centre_correlation > 1)
+  if (!(c.fill_min_centre_correlation >= 0 && c.fill_min_centre_correlation <= 1))
     return Status::Error(Code::kOutOfRange, "matcher.fill_min_centre_correlation = %g, must be 0..1 (0: off)",
                          c.fill_min_centre_correlation);
   if (!(c.max_clipped_fraction >= 0 && c.max_clipped_fraction < 1))
@@ -376,7 +377,6 @@ void SssdMatcher::Normalize(int cam) {
         sum2[x] = static_cast<std::int32_t>(static_cast<std::int64_t>(s2) * n / m);
         lo[x] = l;
         hi[x] = u;
-        ++st.partly_clipped;
       }
     }
     const float inv_n = 1.0f / n;
@@ -388,6 +388,7 @@ void SssdMatcher::Normalize(int cam) {
         flag = 1;
       flags[row + x] = flag;
       if (flag != 0) clip[x] = 0;  // only matched pixels carry a clip mask
+      st.partly_clipped += flag == 0 && clip[x] != 0;
       const float m = static_cast<float>(sum[x]) * inv_n;
       mean[row + x] = m;
       var[row + x] = flag == 0 ? std::max(0.0f, static_cast<float>(sum2[x]) * inv_n - m * m) : 0.0f;
@@ -874,13 +875,14 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
   // In the right image the slanted surface is stretched by 1 / (1 - sx):
   // the left's gradient, divided by that, estimates the right's, and the mean
   // of both is the symmetric gradient (as in RefineSymmetric).
+  if (!(std::abs(sx) <= 0.75f && std::abs(sy) <= 0.75f)) return false;  // LocalSlope's own limit
   const float lscale = 0.5f / (1.0f - sx);
   float d = *d_io;
   for (int iter = 0; iter < 3; ++iter) {
     // Per-frame partial sums: the loop over frames vectorizes.
     float rgt[limits::kMaxPatternFrames + 1] = {}, ggt[limits::kMaxPatternFrames + 1] = {};
     float rrt[limits::kMaxPatternFrames + 1] = {}, et[limits::kMaxPatternFrames + 1] = {};
-    int used = 0;
+    int used = 0, samples = 0;
     for (int v = -r; v <= r; ++v) {
       const int yy = y + v;
       if (yy < 0 || yy >= h) continue;
@@ -900,6 +902,7 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
         const std::uint32_t skip = clip_l[row + xl - 1] | clip_l[row + xl] | clip_l[row + xl + 1] |
                                    clip_r[row + x0 - 1] | clip_r[row + x0] | clip_r[row + x0 + 1] |
                                    clip_r[row + x0 + 2];
+        samples += n - __builtin_popcount(skip);  // clip bits exist for frames < n only
         for (int t = 0; t < n; ++t) {
           const float on = static_cast<float>(((skip >> t) & 1u) ^ 1u);  // 0 for frames clipped near either
           const float qm = q[t - fp], q0 = q[t], q1 = q[t + fp], q2 = q[t + 2 * fp];
@@ -925,7 +928,7 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
     }
     if (!(gg > 0) || 2 * used < (2 * r + 1) * (2 * r + 1)) return false;  // at least half the window
     if (window_corr) *window_corr = e > 0 ? 1.0f - rr / e : -1.0f;  // 1 - C / (E_L + E_R) before this step
-    *sigma = DisparitySigma(GnSums{rg, gg, rr, used * n}, 1.0);
+    *sigma = DisparitySigma(GnSums{rg, gg, rr, samples}, 1.0);
     // A larger disparity samples the right image further left: the residual
     // grows by delta g, and is zero at delta = -sum(res g) / sum(g g).
     const float delta = -rg / gg;
@@ -1146,6 +1149,7 @@ double SssdMatcher::CentreCorrelation(int x, int y, float disparity) const {
   const std::int16_t* q0 = &nrl_[(row + x0) * fp];
   const std::int16_t* q1 = q0 + fp;
   const std::uint32_t skip = clip_[0][row + x] | clip_[1][row + x0] | clip_[1][row + x0 + 1];
+  if (4 * (n - __builtin_popcount(skip)) < 3 * n) return -1.0;  // at least three frames in four, as unclipped
   float lr = 0, ll = 0, rr = 0;
   for (int t = 0; t < n; ++t) {
     if ((skip >> t) & 1u) continue;  // frames clipped in either image say nothing

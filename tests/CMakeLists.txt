@@ -237,8 +237,11 @@ if(NOT SEAMHEAD_SANITIZE AND TARGET seamhead-head)
     COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tests/vm/check_can_service.py --build ${CMAKE_BINARY_DIR}
             --head $<TARGET_FILE:seamhead-head> --unit-tests $<TARGET_FILE:can_unit_tests>
             --vm-dir ${SEAMHEAD_VM_DIR} --vm-timeout 170)
+  # PROCESSORS 2: it times the head's heartbeats inside an emulated (TCG) machine, whose vCPUs are host
+  # threads; beside another heavy test on this 2-core host one stalled for 644 ms in a fresh-clone run
+  # (the same build passed alone, 25 s). It takes both of ctest's slots, so it runs alone.
   set_tests_properties(vm.can_service PROPERTIES
-    LABELS "system;vm" SKIP_RETURN_CODE 77 TIMEOUT 300 RESOURCE_LOCK seamhead_vm)
+    LABELS "system;vm" SKIP_RETURN_CODE 77 TIMEOUT 300 RESOURCE_LOCK seamhead_vm PROCESSORS 2)
 endif()
 # ---- end vm.can_service -----------------------------------------------------------------------------------
 
