@@ -964,10 +964,10 @@ void SssdMatcher::FillBand(Band& band, bool first, bool last) {
     const float* sg = sigma_.get() + static_cast<std::size_t>(y) * w;
     float* out = out_.row(y);
     for (int x = 0; x < w; ++x) {
-      // Unlit pixels have nothing to match; saturated ones are matched on
-      // the frames in which neither image clips; those the noise guard
-      // rejected were measured and found too noisy.
-      if (IsValidDisparity(srow[x]) || flags_l[static_cast<std::size_t>(y) * w + x] == 1 || sg[x] > max_sigma)
+      // Unlit and saturated pixels have nothing to match (partly clipped ones
+      // are not flagged: CentreCorrelation leaves their clipped frames out);
+      // those the noise guard rejected were measured and found too noisy.
+      if (IsValidDisparity(srow[x]) || flags_l[static_cast<std::size_t>(y) * w + x] != 0 || sg[x] > max_sigma)
         continue;
       // Proposals: the nearest valid pixel in each of 8 directions within
       // reach, continued to (x, y) along its local plane.
@@ -1043,11 +1043,8 @@ void SssdMatcher::FillBand(Band& band, bool first, bool last) {
         if (xr0 < 0 || xr0 + 1 >= w) continue;
         const std::uint8_t fr = flags_r[static_cast<std::size_t>(y) * w + xr0] |
                                 flags_r[static_cast<std::size_t>(y) * w + xr0 + 1];
-        if (fr & 1) continue;  // its match is unlit in the right image
-        const bool clipped = flags_l[static_cast<std::size_t>(y) * w + x] != 0 || fr != 0;
-        auto corr_at = [&](float dd) {
-          return static_cast<float>(clipped ? UnclippedCentreCorrelation(x, y, dd) : CentreCorrelation(x, y, dd));
-        };
+        if (fr != 0) continue;  // its match is unlit or saturated in the right image
+        auto corr_at = [&](float dd) { return static_cast<float>(CentreCorrelation(x, y, dd)); };
         const float centre = corr_at(d);
         // The pixel's own correlation must peak there, not a pixel either
         // side: in a slit or beside a step the neighbours' plane is near, not
@@ -1104,38 +1101,6 @@ void SssdMatcher::RefineSlantedBand(Band& band) {
   band.stats.slanted = slanted;
   band.stats.valid += recovered;
   band.stats.weak_rejected -= recovered;
-}
-
-double SssdMatcher::UnclippedCentreCorrelation(int x, int y, float disparity) const {
-  const int w = width_, n = frames_, sat = config_.saturation_dn;
-  const double xr = x - static_cast<double>(disparity);
-  const int x0 = static_cast<int>(std::floor(xr));
-  if (x0 < 0 || x0 + 1 >= w) return -1.0;
-  const double f = xr - x0;
-  // Raw values of the frames in which the pixel and both right pixels it
-  // interpolates are below saturation; the correlation of their deviations.
-  double a[limits::kMaxPatternFrames], b[limits::kMaxPatternFrames];
-  int m = 0;
-  double sa = 0, sb = 0;
-  for (int t = 0; t < n; ++t) {
-    const int l = in_[0][t].row(y)[x], r0 = in_[1][t].row(y)[x0], r1 = in_[1][t].row(y)[x0 + 1];
-    if (l >= sat || r0 >= sat || r1 >= sat) continue;
-    a[m] = l;
-    b[m] = (1 - f) * r0 + f * r1;
-    sa += a[m];
-    sb += b[m];
-    ++m;
-  }
-  if (4 * m < 3 * n) return -1.0;  // at least three frames in four unclipped
-  sa /= m;
-  sb /= m;
-  double ab = 0, aa = 0, bb = 0;
-  for (int i = 0; i < m; ++i) {
-    ab += (a[i] - sa) * (b[i] - sb);
-    aa += (a[i] - sa) * (a[i] - sa);
-    bb += (b[i] - sb) * (b[i] - sb);
-  }
-  return aa > 0 && bb > 0 ? ab / std::sqrt(aa * bb) : -1.0;
 }
 
 double SssdMatcher::CentreCorrelation(int x, int y, float disparity) const {

@@ -195,8 +195,6 @@ class SssdMatcher {
   // Temporal correlation of left pixel (x, y) alone with the right image at
   // x - disparity (linear interpolation), -1 when undefined.
   double CentreCorrelation(int x, int y, float disparity) const;
-  // The same on the raw frames in which neither image clips (at least 3 in 4), -1 when undefined.
-  double UnclippedCentreCorrelation(int x, int y, float disparity) const;
   // Sums of r g and g g over the window at integer disparity d.
   struct GnSums {
     double rg = 0, gg = 0, rr = 0;  // sum(res g), sum(g g), sum(res res)
