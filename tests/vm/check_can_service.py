@@ -371,7 +371,16 @@ def run(a):
             results.append(json.loads(text))
         except ValueError as e:
             raise Fail(f"result.json #{i} from the guest does not parse: {e}")
-    print(f"check: {len(frames)} frames decoded with the DBC (node {NODE})")
+    # candump writes frames in the order its socket got them, and on vcan that is not always the order
+    # the head wrote them: the kernel hands the local copy of each frame to the receive backlog of the
+    # CPU the writer runs on, and when the writer moves between the guest's two CPUs under load, two
+    # backlogs can deliver out of order (seen once: a SeamPointWeld before its SeamPointDir). The
+    # timestamp is taken when the frame enters the backlog, in the order of the writes; a real bus
+    # keeps the transmit order. So the check reads the frames in timestamp order (stable for ties).
+    inversions = sum(1 for x, y in zip(frames, frames[1:]) if y["t"] < x["t"])
+    frames.sort(key=lambda f: f["t"])
+    print(f"check: {len(frames)} frames decoded with the DBC (node {NODE}), {inversions} delivered out of "
+          f"timestamp order")
     check_heartbeats(frames)
     replies = check_replies(frames)
     check_fault(frames, replies)
