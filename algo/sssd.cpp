@@ -875,7 +875,10 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
   // In the right image the slanted surface is stretched by 1 / (1 - sx):
   // the left's gradient, divided by that, estimates the right's, and the mean
   // of both is the symmetric gradient (as in RefineSymmetric).
-  if (!(std::abs(sx) <= 0.75f && std::abs(sy) <= 0.75f)) return false;  // LocalSlope's own limit
+  // Only sx enters a divisor. A steep sy just shifts the window's rows: a face seen from above at a
+  // grazing angle (the fixture's -y face, about 0.82 px/px) is measured; LocalSlope's surface test
+  // (0.5 + 0.75 px per px of distance) keeps the fit below about 0.9 px/px anyway.
+  if (!(std::abs(sx) <= 0.75f && std::abs(sy) <= 1.5f)) return false;
   const float lscale = 0.5f / (1.0f - sx);
   float d = *d_io;
   for (int iter = 0; iter < 3; ++iter) {

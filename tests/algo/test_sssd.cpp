@@ -108,7 +108,7 @@ void Check(const MatchRun& r, double truth, double* valid, double* max_err, doub
 
 // Valid fraction and RMS error over x in [x0, x1), y in [y0, y1) against
 // a true disparity that depends on x.
-void RegionStats(const MatchRun& r, int x0, int x1, int y0, int y1, const std::function<double(int)>& truth,
+void RegionStats(const MatchRun& r, int x0, int x1, int y0, int y1, const std::function<double(int, int)>& truth,
                  double* valid, double* rms) {
   int n = 0, ok = 0;
   double s2 = 0;
@@ -118,7 +118,7 @@ void RegionStats(const MatchRun& r, int x0, int x1, int y0, int y1, const std::f
       const float d = r.disp[y * kW + x];
       if (!IsValidDisparity(d)) continue;
       ++ok;
-      s2 += (d - truth(x)) * (d - truth(x));
+      s2 += (d - truth(x, y)) * (d - truth(x, y));
     }
   *valid = static_cast<double>(ok) / n;
   *rms = std::sqrt(s2 / std::max(ok, 1));
@@ -171,7 +171,7 @@ TEST(Sssd, NegativeDisparitiesOfVergedRigs) {
   ASSERT_TRUE(r.status.ok());
   double valid, rms;
   // Interior check region must be fully matchable: right x = x + 12.6.
-  RegionStats(r, 8, kW - 30, 4, kH - 4, [](int) { return -12.6; }, &valid, &rms);
+  RegionStats(r, 8, kW - 30, 4, kH - 4, [](int, int) { return -12.6; }, &valid, &rms);
   EXPECT_GT(valid, 0.98);
   EXPECT_LT(rms, 0.08);
 }
@@ -384,7 +384,7 @@ namespace {
 // A plane slanted in x: disparity d0 + s x at left pixel x, under dual
 // saw-tooth ramps (5 periods, rising and falling: the head's patterns) with
 // sharp wraps, each pixel the mean over its footprint, noise 1 DN.
-Sequence SlantedSawTooth(double d0, double s) {
+Sequence SlantedSawTooth(double d0, double s, double sy = 0) {
   const double periods[5] = {11.6, 23.2, 46.4, 92.8, 185.6};
   auto f = [&](int t, double x) {
     // The wrap falls over 1.5 px, about one projector pixel seen by the camera.
@@ -404,7 +404,7 @@ Sequence SlantedSawTooth(double d0, double s) {
         for (int k = 0; k < kSub; ++k) {
           const double o = (k + 0.5) / kSub - 0.5;
           l += f(t, x + o);
-          r += f(t, (x + o + d0) / (1 - s));  // right x sees the left's (x + d0) / (1 - s)
+          r += f(t, (x + o + d0 + sy * y) / (1 - s));  // right x sees the left's (x + d0 + sy y) / (1 - s)
         }
         seq.left[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(l / kSub + noise(rng)), 0L, 255L));
         seq.right[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(r / kSub + noise(rng)), 0L, 255L));
@@ -427,7 +427,7 @@ TEST(Sssd, SlantedWindowRemovesTheBiasOfSteepSurfaces) {
     c.slant_min_slope = on ? 0.05 : 0.0;
     const MatchRun r = Match(seq, c);
     ASSERT_TRUE(r.status.ok()) << r.status.message();
-    RegionStats(r, 40, kW - 8, 6, kH - 6, [&](int x) { return d0 + s * x; }, &valid[on], &rms[on]);
+    RegionStats(r, 40, kW - 8, 6, kH - 6, [&](int x, int) { return d0 + s * x; }, &valid[on], &rms[on]);
     slanted[on] = r.stats.slanted;
   }
   RecordProperty("rms_fronto_parallel_px", std::to_string(rms[0]));
@@ -439,6 +439,30 @@ TEST(Sssd, SlantedWindowRemovesTheBiasOfSteepSurfaces) {
   EXPECT_GT(valid[1], 0.95);
   EXPECT_LT(rms[1], 0.06);
   EXPECT_LT(rms[1], 0.6 * rms[0]);
+}
+
+TEST(Sssd, SlantedWindowMeasuresFacesSteepDownTheColumns) {
+  // 0.82 px per px down the columns: the fixture's -y face, seen from above at
+  // a grazing angle. One shift for the whole window misses its outer rows by
+  // 1.6 px; the slanted window shifts each row. Only the slope across the rows
+  // divides (1 / (1 - sx)), so a steep slope down the columns is measured.
+  const double d0 = 4, sy = 0.82;
+  Sequence seq = SlantedSawTooth(d0, 0.0, sy);
+  double rms[2] = {}, valid[2] = {};
+  for (int on = 0; on < 2; ++on) {
+    SssdConfig c;
+    c.min_disparity = 0;
+    c.num_disparities = 96;
+    c.slant_min_slope = on ? 0.1 : 0.0;
+    const MatchRun r = Match(seq, c);
+    ASSERT_TRUE(r.status.ok()) << r.status.message();
+    RegionStats(r, 100, kW - 8, 6, kH - 6, [&](int, int y) { return d0 + sy * y; }, &valid[on], &rms[on]);
+  }
+  std::printf("plane 0.82 px/px down the columns: one shift per window valid %.3f RMS %.4f px, slanted valid "
+              "%.3f RMS %.4f px\n", valid[0], rms[0], valid[1], rms[1]);
+  EXPECT_GT(valid[1], 0.9);
+  EXPECT_GT(valid[1], valid[0]);
+  EXPECT_LT(rms[1], 0.08);
 }
 
 TEST(Sssd, FillMeasuresTheImageBorderFromTheNeighboursPlane) {
