@@ -535,6 +535,49 @@ void SssdMatcher::UpdateColumns(int y_add, int y_sub, std::int32_t* colsum) cons
     }
     update_(a, ra, s, rs, pairs_, nd_pad_, colsum + static_cast<std::size_t>(x) * nd_pad_);
   }
+  ClippedPairs(y_add, 1, colsum);
+  if (y_sub >= 0) ClippedPairs(y_sub, -1, colsum);
+}
+
+// The cost is E_L + E_R - 2 C, and a clipped sample is 0 in its own image: the
+// product in C and its own energy are gone, but the other image's sample still
+// counts in that image's energy. Unpaired, it penalizes every candidate pair
+// that holds the clipped pixel, and by different amounts, so the right image's
+// own best match (the left-right check) turns away from the left's clipped
+// pixels (box top: 2 372 of its 3 408 left-right rejections were clipped in
+// some frame). Adding half the other sample's square to C for each such pair
+// leaves the cost of exactly the frames in which neither pixel clips.
+void SssdMatcher::ClippedPairs(int y, int sign, std::int32_t* colsum) const {
+  const int w = width_, fp = 2 * pairs_, dmin = config_.min_disparity, nd = nd_pad_;
+  const std::size_t row = static_cast<std::size_t>(y) * w;
+  const std::uint32_t* cl = clip_[0].get() + row;
+  const std::uint32_t* cr = clip_[1].get() + row;
+  const std::uint8_t* fl = flag_[0].get() + row;
+  for (int x = 0; x < w; ++x) {  // left pixel clipped: the right samples of its frames at every candidate
+    if (cl[x] == 0 || fl[x] != 0) continue;
+    std::int32_t* cs = colsum + static_cast<std::size_t>(x) * nd;
+    const std::size_t base = static_cast<std::size_t>(margin_ + (w - 1 - x) + dmin);
+    for (std::uint32_t m = cl[x]; m != 0; m &= m - 1) {
+      const int t = __builtin_ctz(m);
+      const std::int16_t* q = &nr_[((static_cast<std::size_t>(t / 2) * height_ + y) * rrow_ + base) * 2 + (t & 1)];
+      for (int i = 0; i < nd; ++i) cs[i] += sign * ((q[2 * i] * q[2 * i]) >> 1);
+    }
+  }
+  for (int xr = 0; xr < w; ++xr) {  // right pixel clipped: the left samples of its frames, x = xr + d
+    if (cr[xr] == 0) continue;
+    const int i0 = std::max(0, -xr - dmin), i1 = std::min(nd - 1, w - 1 - xr - dmin);
+    for (int i = i0; i <= i1; ++i) {
+      const int x = xr + dmin + i;
+      if (fl[x] != 0) continue;  // a flagged left pixel adds nothing to its column
+      const std::int16_t* l = &nl_[(row + x) * fp];
+      std::int32_t c = 0;
+      for (std::uint32_t m = cr[xr]; m != 0; m &= m - 1) {
+        const int t = __builtin_ctz(m);
+        c += (l[t] * l[t]) >> 1;
+      }
+      colsum[static_cast<std::size_t>(x) * nd + i] += sign * c;
+    }
+  }
 }
 
 void SssdMatcher::MatchBand(Band& band) {
@@ -701,6 +744,28 @@ __attribute__((target("avx2"))) void RowGradientSumsAvx2(const std::int16_t* l, 
 }
 #endif
 
+// One pixel's samples over the frames it shares with its partner, brought to
+// zero mean and kNormScale per deviation again: value' = (value - mean) * k.
+struct Renorm {
+  float s = 0, s2 = 0;
+  int n = 0;
+  float mean = 0, k = 0;
+  void Add(float v) {
+    s += v;
+    s2 += v * v;
+    ++n;
+  }
+  bool Finish() {
+    if (n < 2) return false;
+    mean = s / n;
+    const float var = s2 / n - mean * mean;
+    if (!(var > 1.0f)) return false;  // flat over the common frames: nothing to match
+    k = kNormScale / std::sqrt(var);
+    return true;
+  }
+  float operator()(float v) const { return (v - mean) * k; }
+};
+
 }  // namespace
 
 // Standard deviation of a Gauss-Newton disparity from the residual left at
@@ -758,17 +823,45 @@ void SssdMatcher::GradientSums(int x, int y, int d, GnSums* out) const {
       const std::uint32_t skip = cl[xl - 1] | cl[xl] | cl[xl + 1] | cr[xr - 1] | cr[xr] | cr[xr + 1];
       const std::int16_t* l = &nl_[(static_cast<std::size_t>(yy) * w + xl) * fp];
       const std::size_t k = static_cast<std::size_t>(margin_ + (w - 1 - xr));  // reversed: x + 1 is k - 1
+      auto right = [&](int t) {
+        return &nr_[((static_cast<std::size_t>(t / 2) * h + yy) * rrow_ + k) * 2 + (t & 1)];
+      };
+      if (skip == 0) {
+        for (int t = 0; t < n; ++t) {
+          const std::int16_t* q = right(t);
+          // g = 4 x the mean of both central differences; res = nL - nR.
+          const float g = static_cast<float>(l[t + fp] - l[t - fp] + q[-2] - q[2]);
+          const float res = static_cast<float>(l[t] - q[0]);
+          rg += res * g;
+          gg += g * g;
+          rr += res * res;
+        }
+        count += n;
+        continue;
+      }
+      // Some frames left out: each image was normalized over its own unclipped
+      // frames, so over the frames both keep they differ in offset and scale
+      // (one bright frame clipped in one image: 0.23 px RMS on the box's
+      // highlight). Normalized again over the common frames, as a temporal
+      // ZNCC would, they agree (0.05 px, as unclipped pixels).
+      Renorm a, b;
+      for (int t = 0; t < n; ++t)
+        if (!((skip >> t) & 1u)) {
+          a.Add(l[t]);
+          b.Add(right(t)[0]);
+        }
+      if (!a.Finish() || !b.Finish()) continue;
       for (int t = 0; t < n; ++t) {
         if ((skip >> t) & 1u) continue;
-        const std::int16_t* q = &nr_[((static_cast<std::size_t>(t / 2) * h + yy) * rrow_ + k) * 2 + (t & 1)];
-        // g = 4 x the mean of both central differences; res = nL - nR.
-        const float g = static_cast<float>(l[t + fp] - l[t - fp] + q[-2] - q[2]);
-        const float res = static_cast<float>(l[t] - q[0]);
+        const std::int16_t* q = right(t);
+        const float g = a.k * static_cast<float>(l[t + fp] - l[t - fp]) + b.k * static_cast<float>(q[-2] - q[2]);
+        const float res = a(l[t]) - b(q[0]);
         rg += res * g;
         gg += g * g;
         rr += res * res;
         ++count;
       }
+      --count;  // the offset is a fitted parameter
     }
   }
   *out = GnSums{rg, gg, rr, count};
@@ -886,6 +979,7 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
     float rgt[limits::kMaxPatternFrames + 1] = {}, ggt[limits::kMaxPatternFrames + 1] = {};
     float rrt[limits::kMaxPatternFrames + 1] = {}, et[limits::kMaxPatternFrames + 1] = {};
     int used = 0, samples = 0;
+    float crg = 0, cgg = 0, crr = 0, ce = 0;  // pixels with frames left out
     for (int v = -r; v <= r; ++v) {
       const int yy = y + v;
       if (yy < 0 || yy >= h) continue;
@@ -906,6 +1000,33 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
                                    clip_r[row + x0 - 1] | clip_r[row + x0] | clip_r[row + x0 + 1] |
                                    clip_r[row + x0 + 2];
         samples += n - __builtin_popcount(skip);  // clip bits exist for frames < n only
+        if (skip != 0) {
+          // Normalized again over the common frames (see GradientSums), in
+          // sums of their own: the per-frame sums below skip this pixel.
+          Renorm a, b;
+          for (int t = 0; t < n; ++t)
+            if (!((skip >> t) & 1u)) {
+              a.Add(l[t]);
+              b.Add(q[t] + f * (q[t + fp] - q[t]));
+            }
+          if (!a.Finish() || !b.Finish()) {
+            samples -= n - __builtin_popcount(skip);
+            continue;
+          }
+          for (int t = 0; t < n; ++t) {
+            if ((skip >> t) & 1u) continue;
+            const float qm = q[t - fp], q0 = q[t], q1 = q[t + fp], q2 = q[t + 2 * fp];
+            const float gr = 0.5f * (g0 * (q1 - qm) + f * (q2 - q0));
+            const float g = 0.5f * b.k * gr + lscale * 0.5f * a.k * static_cast<float>(l[t + fp] - l[t - fp]);
+            const float res = a(l[t]) - b(q0 + f * (q1 - q0));
+            crg += res * g;
+            cgg += g * g;
+            crr += res * res;
+            ce += a(l[t]) * a(l[t]) + b(q0 + f * (q1 - q0)) * b(q0 + f * (q1 - q0));
+          }
+          --samples;
+          continue;
+        }
         for (int t = 0; t < n; ++t) {
           const float on = static_cast<float>(((skip >> t) & 1u) ^ 1u);  // 0 for frames clipped near either
           const float qm = q[t - fp], q0 = q[t], q1 = q[t + fp], q2 = q[t + 2 * fp];
@@ -922,7 +1043,7 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
         }
       }
     }
-    float rg = 0, gg = 0, rr = 0, e = 0;
+    float rg = crg, gg = cgg, rr = crr, e = ce;
     for (int t = 0; t < n; ++t) {
       rg += rgt[t];
       gg += ggt[t];
@@ -1118,13 +1239,22 @@ double SssdMatcher::CentreCorrelation(int x, int y, float disparity) const {
   const std::int16_t* q1 = q0 + fp;
   const std::uint32_t skip = clip_[0][row + x] | clip_[1][row + x0] | clip_[1][row + x0 + 1];
   if (4 * (n - __builtin_popcount(skip)) < 3 * n) return -1.0;  // at least three frames in four, as unclipped
-  float lr = 0, ll = 0, rr = 0;
+  float lr = 0, ll = 0, rr = 0, sa = 0, sb = 0;
+  int used = 0;
   for (int t = 0; t < n; ++t) {
     if ((skip >> t) & 1u) continue;  // frames clipped in either image say nothing
     const float a = l[t], b = (1 - f) * q0[t] + f * q1[t];
     lr += a * b;
     ll += a * a;
     rr += b * b;
+    sa += a;
+    sb += b;
+    ++used;
+  }
+  if (skip != 0) {  // zero mean over the common frames (see GradientSums)
+    lr -= sa * sb / used;
+    ll -= sa * sa / used;
+    rr -= sb * sb / used;
   }
   return ll > 0 && rr > 0 ? lr / std::sqrt(static_cast<double>(ll) * rr) : -1.0;
 }

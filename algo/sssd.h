@@ -187,6 +187,7 @@ class SssdMatcher {
   int RejectStepWindows();
   void Normalize(int camera);
   void UpdateColumns(int y_add, int y_sub, std::int32_t* colsum) const;
+  void ClippedPairs(int y, int sign, std::int32_t* colsum) const;  // see sssd.cpp
   void MatchBand(Band& band);
   // Subpixel disparity of left pixel (x, y) around integer disparity d (see SubpixelMethod);
   // false when the window has no usable gradient.

@@ -537,8 +537,8 @@ TEST(Sssd, PixelsClippedInSomeFramesAreMatchedOnTheOthers) {
       seq.right[5][y * kW + x + 40] = 255;  // right pixel x + 40 is seen by left x + 60
     }
   seq.Views();
-  int valid[2] = {}, n = 0, partly = 0;
-  double worst = 0, s2 = 0;
+  int valid[2] = {}, n = 0, partly = 0, n_out = 0;
+  double worst = 0, s2 = 0, s2_out = 0;
   for (int on = 0; on < 2; ++on) {
     SssdConfig c;
     c.min_disparity = 10;
@@ -557,14 +557,25 @@ TEST(Sssd, PixelsClippedInSomeFramesAreMatchedOnTheOthers) {
         worst = std::max(worst, std::abs(d - 20.6));
         s2 += (d - 20.6) * (d - 20.6);
       }
+    for (int y = 32; y < 58 && on; ++y)
+      for (int x : {100, 110, 120, 130, 260, 270, 280, 290}) {  // the same texture, nothing clipped
+        const float d = r.disp[y * kW + x];
+        if (!IsValidDisparity(d)) continue;
+        ++n_out;
+        s2_out += (d - 20.6) * (d - 20.6);
+      }
   }
+  const double rms = std::sqrt(s2 / std::max(valid[1], 1)), rms_out = std::sqrt(s2_out / std::max(n_out, 1));
+  std::printf("clipped blocks: valid %d of %d, RMS %.4f px, worst %.3f px; unclipped: RMS %.4f px\n", valid[1], n,
+              rms, worst, rms_out);
   EXPECT_EQ(partly, 900);
   EXPECT_LT(valid[0], n / 10);
   EXPECT_GT(valid[1], n * 95 / 100);
-  // Each image is normalized over its own unclipped frames, so the pair's
-  // common frames differ by a small offset: slightly noisier than outside.
-  EXPECT_LT(worst, 0.35);
-  EXPECT_LT(std::sqrt(s2 / std::max(valid[1], 1)), 0.1);
+  // Normalized again over the frames both keep, the blocks are as exact as
+  // the rest (each image's own normalization over its unclipped frames alone
+  // left 0.2-0.35 px here).
+  EXPECT_LT(worst, 0.2);
+  EXPECT_LT(rms, 1.5 * rms_out + 0.01);
 }
 
 TEST(Sssd, SlantedWindowLeavesFrontoParallelSurfacesAlone) {
