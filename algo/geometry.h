@@ -3,6 +3,8 @@
 // quaternions, and the robot flange pose a controller sends. mm, degrees.
 #pragma once
 
+#include <cmath>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -10,6 +12,8 @@
 #include "algo/core/status.h"
 
 namespace seamhead {
+
+inline constexpr double kRadToDeg = 180.0 / M_PI;
 
 // Orthonormal within `tolerance` (Frobenius norm of R R^T - I) and det > 0.
 bool IsRotation(const Eigen::Matrix3d& R, double tolerance = 1e-6);

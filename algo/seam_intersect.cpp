@@ -4,11 +4,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "algo/geometry.h"
+
 namespace seamhead {
 
 namespace {
-
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 Status CheckConfig(const IntersectionConfig& c, const Box3& roi, IntersectionCurve* curve) {
   if (!curve || curve->capacity() == 0)

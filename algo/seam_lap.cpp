@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "algo/geometry.h"
 #include "algo/random.h"
 
 namespace seamhead {
@@ -35,7 +36,6 @@ struct LapSeamFinder::Frame {
 
 namespace {
 
-constexpr double kRadToDeg = 180.0 / M_PI;
 constexpr double kMinTrimMm = 0.05;  // trimmed refits never cut closer
 constexpr int kRefits = 3;
 constexpr int kRansacScorePoints = 1024;  // RANSAC scores a strided sample of this many

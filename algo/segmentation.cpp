@@ -13,7 +13,7 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 constexpr int kHashSize = 2 * limits::kMaxPatchAdjacencies;  // a power of two
-constexpr int kScreenPoints = 256;                           // sample for a first, cheap merge trial
+constexpr int kMergeScreenPoints = 256;                           // sample for a first, cheap merge trial
 static_assert((kHashSize & (kHashSize - 1)) == 0, "adjacency hash size must be a power of two");
 
 // Point moments of a patch: count, sum, sum of outer products (double: robot-frame offsets).
@@ -506,7 +506,7 @@ void Segmenter::MergeCylinders(SegmentationStats* st) {
       const double tol = MergeTolerance(ra, rb, config_.merge_cylinder_rms_mm);
       ++st->cylinder_trials;
       // Screen on a small sample (cheap rejection), then refine on the full one.
-      int stride = (A.cells + B.cells + kScreenPoints - 1) / kScreenPoints;
+      int stride = (A.cells + B.cells + kMergeScreenPoints - 1) / kMergeScreenPoints;
       int ka = Gather(ra, stride, 0);
       int kb = Gather(rb, stride, ka);
       std::span<const Eigen::Vector3d> pts(fit_points_.get(), kb);
@@ -593,7 +593,7 @@ void Segmenter::MergeQuadrics(SegmentationStats* st) {
       if (!curved_a && !curved_b && std::fabs(A.normal.dot(B.normal)) < cos_try) continue;
       const double tol = MergeTolerance(ra, rb, config_.merge_quadric_rms_mm);
       ++st->quadric_trials;
-      int stride = (A.cells + B.cells + kScreenPoints - 1) / kScreenPoints;
+      int stride = (A.cells + B.cells + kMergeScreenPoints - 1) / kMergeScreenPoints;
       int ka = Gather(ra, stride, 0);
       int kb = Gather(rb, stride, ka);
       Result<QuadricFit> fit = FitQuadric(std::span<const Eigen::Vector3d>(fit_points_.get(), kb));

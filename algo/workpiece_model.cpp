@@ -10,7 +10,7 @@
 namespace seamhead {
 namespace {
 
-constexpr int kScreenPoints = 2000;
+constexpr int kFitScreenPoints = 2000;
 
 double Threshold(double fit_threshold, double rms, const RobustOptions& o) {
   return std::isfinite(fit_threshold) ? fit_threshold : NextThreshold(o, rms);
@@ -45,7 +45,7 @@ Status WorkpieceModel::Configure(int width, int height, const WorkpieceConfig& c
   primitive_ = std::make_unique<Primitive[]>(limits::kMaxPrimitives);
   points_ = std::make_unique<Eigen::Vector3d[]>(config.max_fit_points);
   normals_ = std::make_unique<Eigen::Vector3d[]>(config.max_fit_points);
-  screen_ = std::make_unique<Eigen::Vector3d[]>(kScreenPoints);
+  screen_ = std::make_unique<Eigen::Vector3d[]>(kFitScreenPoints);
   outline_ = std::make_unique<Eigen::Vector3d[]>(outline);
   column_top_ = std::make_unique<int[]>(width);
   column_bottom_ = std::make_unique<int[]>(width);
@@ -202,7 +202,7 @@ Status WorkpieceModel::FitPrimitives(const PointGrid& grid, WorkpieceStats* stat
       if (!cyl.ok()) {
         // Screen on a small strided sample (a curved region that is no cylinder fails fast), then
         // refine on the full sample.
-        const int stride = (k + kScreenPoints - 1) / kScreenPoints;
+        const int stride = (k + kFitScreenPoints - 1) / kFitScreenPoints;
         int m = 0;
         for (int j = 0; j < k; j += stride) screen_[m++] = points_[j];
         cyl = FitCylinder(std::span<const Eigen::Vector3d>(screen_.get(), m), nrm, config_.cylinder);

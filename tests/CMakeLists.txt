@@ -10,6 +10,9 @@ find_package(yaml-cpp REQUIRED)
 # device and tool code makes is still checked (instrumenting the tests as well
 # doubled the sanitizer build, about 9 min on 2 cores).
 add_compile_options(-O1)
+# Test files are compiled one by one even in a unity build (scripts/test's
+# sanitizer build): each keeps its own small helpers (kW, Segment, ...).
+set(CMAKE_UNITY_BUILD OFF)
 if(SEAMHEAD_SANITIZE)
   get_property(seamhead_test_opts DIRECTORY PROPERTY COMPILE_OPTIONS)
   list(REMOVE_ITEM seamhead_test_opts -fsanitize=address,undefined -fno-sanitize-recover=undefined)

@@ -33,7 +33,7 @@ double SignedError(const SurfaceTruth& truth, int x, int y, double d) {
 }
 
 // Accumulates one surface's errors.
-struct Errors {
+struct SurfaceErrors {
   std::vector<double> abs;
   double sum = 0, sum2 = 0;
   int bad = 0, valid = 0, lit = 0;
@@ -114,8 +114,8 @@ SurfaceTruth SurfaceTruth::Trace(const fw::SimTarget& target) {
 SurfaceReport EvaluateSurfaces(const SurfaceTruth& truth, ImageView<const float> disparity,
                                ImageView<const std::uint8_t> mask) {
   SurfaceReport rep;
-  std::vector<Errors> per(truth.surfaces().size());
-  Errors all;
+  std::vector<SurfaceErrors> per(truth.surfaces().size());
+  SurfaceErrors all;
   for (int y = 0; y < truth.height(); ++y)
     for (int x = 0; x < truth.width(); ++x) {
       const float d = disparity.row(y)[x];

@@ -6,7 +6,7 @@
 namespace seamhead::linux_hal {
 namespace {
 
-Code CodeForErrno(int err) {
+Code GpioErrnoCode(int err) {
   switch (err) {
     case ENOENT:
     case ENODEV:
@@ -50,7 +50,7 @@ Status GpioLineHandle::Open(bool output, bool initial) {
   const ChipBy by = ChipKind(config_.chip);
   chip_ = lib_.OpenChip(by, config_.chip.c_str());
   if (!chip_)
-    return Status::Error(CodeForErrno(errno), "gpio: %s: cannot open chip %s '%s': %s", role_.c_str(),
+    return Status::Error(GpioErrnoCode(errno), "gpio: %s: cannot open chip %s '%s': %s", role_.c_str(),
                          by == ChipBy::kPath   ? "path"
                          : by == ChipBy::kName ? "name"
                                                : "label",
@@ -69,7 +69,7 @@ Status GpioLineHandle::Open(bool output, bool initial) {
     line = lib_.FindLine(chip_, config_.name.c_str());
   }
   if (!line) {
-    const Status st = Status::Error(CodeForErrno(errno), "gpio: %s: no such line on chip %s: %s", describe_,
+    const Status st = Status::Error(GpioErrnoCode(errno), "gpio: %s: no such line on chip %s: %s", describe_,
                                     config_.chip.c_str(), std::strerror(errno));
     Close();
     return st;
@@ -82,7 +82,7 @@ Status GpioLineHandle::Open(bool output, bool initial) {
   if (r < 0) {
     const int err = errno;
     const char* user = lib_.LineConsumer(line);
-    const Status st = Status::Error(CodeForErrno(err), "gpio: %s: request as %s failed: %s%s%s%s", describe_,
+    const Status st = Status::Error(GpioErrnoCode(err), "gpio: %s: request as %s failed: %s%s%s%s", describe_,
                                     output ? "output" : "edge input", std::strerror(err),
                                     user ? " (used by '" : "", user ? user : "", user ? "')" : "");
     Close();

@@ -15,7 +15,7 @@ namespace {
 constexpr int kMaxVideoNodes = 64;
 constexpr std::uint32_t kCapture = V4L2_BUF_TYPE_VIDEO_CAPTURE;
 
-Code CodeForErrno(int err) {
+Code V4l2ErrnoCode(int err) {
   switch (err) {
     case ENOENT:
       return Code::kNotFound;
@@ -123,7 +123,7 @@ int V4l2StereoCamera::Xioctl(Device& d, unsigned long request, void* arg) {
 
 // errno of the failed call -> one line naming role, device and call.
 #define SH_V4L2_ERRNO(d, what)                                                                 \
-  Status::Error(CodeForErrno(errno), "camera: %s %s: %s failed: %s", (d).role, (d).path, what, \
+  Status::Error(V4l2ErrnoCode(errno), "camera: %s %s: %s failed: %s", (d).role, (d).path, what, \
                 std::strerror(errno))
 
 Status V4l2StereoCamera::ResolvePath(Device& d, const char* avoid) {

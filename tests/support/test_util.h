@@ -6,6 +6,8 @@
 #include <fstream>
 #include <string>
 
+#include "algo/core/status.h"
+
 namespace seamhead::test {
 
 inline std::string TempDir(const std::string& name) {
@@ -24,6 +26,10 @@ inline std::string WriteFile(const std::string& dir, const std::string& name, co
 
 inline bool Contains(const std::string& s, const std::string& part) {
   return s.find(part) != std::string::npos;
+}
+
+inline bool Contains(const Status& s, const std::string& part) {
+  return Contains(std::string(s.message()), part);
 }
 
 }  // namespace seamhead::test

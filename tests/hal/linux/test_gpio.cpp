@@ -8,6 +8,7 @@
 #include "hal/linux/gpio_projector.h"
 #include "hal/linux/gpiod_line.h"
 #include "tests/hal/linux/fake_gpiod.h"
+#include "tests/support/test_util.h"
 
 namespace seamhead {
 namespace {
@@ -21,9 +22,7 @@ using testing::ManualClock;
 constexpr hal::TimeNs kUs = hal::kNsPerUs;
 constexpr hal::TimeNs kMs = hal::kNsPerMs;
 
-bool Contains(const Status& s, const char* text) {
-  return std::string(s.message()).find(text) != std::string::npos;
-}
+using test::Contains;
 
 struct Board {
   ManualClock clock;

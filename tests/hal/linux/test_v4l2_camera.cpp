@@ -7,6 +7,7 @@
 
 #include "hal/linux/v4l2_camera.h"
 #include "tests/hal/linux/fake_v4l2_kernel.h"
+#include "tests/support/test_util.h"
 
 namespace seamhead {
 namespace {
@@ -40,9 +41,7 @@ struct Rig {
   }
 };
 
-bool Contains(const Status& s, const char* text) {
-  return std::string(s.message()).find(text) != std::string::npos;
-}
+using test::Contains;
 
 TEST(V4l2Camera, NegotiatesGreyAndLendsTheDriversBuffersWithoutCopy) {
   Rig rig;
