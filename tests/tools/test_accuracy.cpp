@@ -48,12 +48,13 @@ void ExpectBeatsOracle(const char* scene, const test::AccuracyRun& run, int min_
                 scene, surf[k].name.c_str(), ours.rms_mm, oracle.rms_mm, common, oracle_common,
                 common / oracle_common, ours.mean_signed_mm, ours.bad_1mm_fraction, oracle.bad_1mm_fraction,
                 ours.valid_fraction, oracle.valid_fraction);
-    // Issue 12 asks for a valid fraction >= the oracle's; not met on most
-    // surfaces (docs/accuracy.md: 0.97-1.00 of the oracle's; pixels clipped in
-    // more than a quarter of the frames, the noise guard's, the bands along
-    // depth edges). This floor guards against rejecting more than today.
+    // Issue 12 asks for a valid fraction >= the oracle's; met on the plate
+    // (asserted there), not on most other surfaces (docs/accuracy.md: 0.98-1.00
+    // of the oracle's; the bands along depth edges, the noise guard's, pixels
+    // clipped in more than a quarter of the frames). This floor guards against
+    // rejecting more than today.
     EXPECT_GT(ours.points, 1000) << scene << " " << surf[k].name;
-    EXPECT_GE(ours.valid_fraction, 0.95 * oracle.valid_fraction) << scene << " " << surf[k].name;
+    EXPECT_GE(ours.valid_fraction, 0.97 * oracle.valid_fraction) << scene << " " << surf[k].name;
     EXPECT_LE(common, 0.6 * oracle_common) << scene << " " << surf[k].name;
     EXPECT_LE(ours.rms_mm, 0.6 * oracle.rms_mm) << scene << " " << surf[k].name;
     EXPECT_LE(ours.bad_1mm_fraction, std::max(oracle.bad_1mm_fraction, 1e-5)) << scene << " " << surf[k].name;
@@ -106,6 +107,9 @@ TEST(AccuracyFull, PlateAt600mmAtTheNoiseFloorWithoutSubpixelBias) {
   ASSERT_TRUE(run.ok()) << run.status().message();
   ExpectBeatsOracle("plate", *run);
   EXPECT_LE(run->ours_all.surfaces[0].rms_mm, 0.08);
+  // Pixels clipped in some frames are matched on the others: the plate keeps
+  // more points than the oracle, which matches them on their clipped values.
+  EXPECT_GE(run->ours_all.surfaces[0].valid_fraction, run->oracle_all.surfaces[0].valid_fraction);
   const FractionBins f = Fractions(*run, "symmetric gradient");
   for (int b = 0; b < 10; ++b) EXPECT_LE(std::abs(f.bias[b]), 0.02) << "bin " << b;
 }
