@@ -413,23 +413,38 @@ Sequence SlantedSawTooth(double d0, double s, double sy = 0) {
   return seq;
 }
 
+// The sequence matched with the slanted window off, then on (slant_min_slope =
+// slope): valid fraction and RMS over columns x0 .. kW - 8, and slanted counts.
+struct SlantOffOn {
+  double valid[2] = {}, rms[2] = {};
+  int slanted[2] = {};
+};
+
+SlantOffOn MatchSlantOffOn(Sequence& seq, int num_disparities, double slope, int x0,
+                           const std::function<double(int, int)>& truth) {
+  SlantOffOn o;
+  for (int on = 0; on < 2; ++on) {
+    SssdConfig c;
+    c.min_disparity = 0;
+    c.num_disparities = num_disparities;
+    c.slant_min_slope = on ? slope : 0.0;
+    const MatchRun r = Match(seq, c);
+    EXPECT_TRUE(r.status.ok()) << r.status.message();
+    RegionStats(r, x0, kW - 8, 6, kH - 6, truth, &o.valid[on], &o.rms[on]);
+    o.slanted[on] = r.stats.slanted;
+  }
+  return o;
+}
+
 TEST(Sssd, SlantedWindowRemovesTheBiasOfSteepSurfaces) {
   // 0.2 px per px: a plate at 45 degrees at 600 mm on the head's rig. One
   // shift for the whole 5x5 window is biased where a wrap crosses it.
   const double d0 = 4, s = 0.2;
   Sequence seq = SlantedSawTooth(d0, s);
-  double rms[2] = {}, valid[2] = {};
-  int slanted[2] = {};
-  for (int on = 0; on < 2; ++on) {
-    SssdConfig c;
-    c.min_disparity = 0;
-    c.num_disparities = 80;
-    c.slant_min_slope = on ? 0.05 : 0.0;
-    const MatchRun r = Match(seq, c);
-    ASSERT_TRUE(r.status.ok()) << r.status.message();
-    RegionStats(r, 40, kW - 8, 6, kH - 6, [&](int x, int) { return d0 + s * x; }, &valid[on], &rms[on]);
-    slanted[on] = r.stats.slanted;
-  }
+  const SlantOffOn o = MatchSlantOffOn(seq, 80, 0.05, 40, [&](int x, int) { return d0 + s * x; });
+  const double* rms = o.rms;
+  const double* valid = o.valid;
+  const int* slanted = o.slanted;
   RecordProperty("rms_fronto_parallel_px", std::to_string(rms[0]));
   RecordProperty("rms_slanted_px", std::to_string(rms[1]));
   std::printf("slanted plane 0.2 px/px: RMS %.4f px with one shift per window, %.4f px slanted (valid %.3f, %.3f)\n",
@@ -448,16 +463,9 @@ TEST(Sssd, SlantedWindowMeasuresFacesSteepDownTheColumns) {
   // divides (1 / (1 - sx)), so a steep slope down the columns is measured.
   const double d0 = 4, sy = 0.82;
   Sequence seq = SlantedSawTooth(d0, 0.0, sy);
-  double rms[2] = {}, valid[2] = {};
-  for (int on = 0; on < 2; ++on) {
-    SssdConfig c;
-    c.min_disparity = 0;
-    c.num_disparities = 96;
-    c.slant_min_slope = on ? 0.1 : 0.0;
-    const MatchRun r = Match(seq, c);
-    ASSERT_TRUE(r.status.ok()) << r.status.message();
-    RegionStats(r, 100, kW - 8, 6, kH - 6, [&](int, int y) { return d0 + sy * y; }, &valid[on], &rms[on]);
-  }
+  const SlantOffOn o = MatchSlantOffOn(seq, 96, 0.1, 100, [&](int, int y) { return d0 + sy * y; });
+  const double* rms = o.rms;
+  const double* valid = o.valid;
   std::printf("plane 0.82 px/px down the columns: one shift per window valid %.3f RMS %.4f px, slanted valid "
               "%.3f RMS %.4f px\n", valid[0], rms[0], valid[1], rms[1]);
   EXPECT_GT(valid[1], 0.9);
