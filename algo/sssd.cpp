@@ -746,6 +746,9 @@ __attribute__((target("avx2"))) void RowGradientSumsAvx2(const std::int16_t* l, 
 
 // One pixel's samples over the frames it shares with its partner, brought to
 // zero mean and kNormScale per deviation again: value' = (value - mean) * k.
+// Refused with fewer than three frames in four of `frames` (as the centre
+// check), or a deviation below a quarter of the normalized unit there (nearly
+// flat: the gain would amplify its noise more than 4x).
 struct Renorm {
   float s = 0, s2 = 0;
   int n = 0;
@@ -755,11 +758,11 @@ struct Renorm {
     s2 += v * v;
     ++n;
   }
-  bool Finish() {
-    if (n < 2) return false;
+  bool Finish(int frames) {
+    if (n < 2 || 4 * n < 3 * frames) return false;
     mean = s / n;
     const float var = s2 / n - mean * mean;
-    if (!(var > 1.0f)) return false;  // flat over the common frames: nothing to match
+    if (!(var >= (kNormScale / 4) * (kNormScale / 4))) return false;
     k = kNormScale / std::sqrt(var);
     return true;
   }
@@ -844,24 +847,31 @@ void SssdMatcher::GradientSums(int x, int y, int d, GnSums* out) const {
       // (one bright frame clipped in one image: 0.23 px RMS on the box's
       // highlight). Normalized again over the common frames, as a temporal
       // ZNCC would, they agree (0.05 px, as unclipped pixels).
+      // The gradient is centred too: the derivative of the zero-mean signals.
       Renorm a, b;
+      float sdl = 0, sdq = 0;
       for (int t = 0; t < n; ++t)
         if (!((skip >> t) & 1u)) {
+          const std::int16_t* q = right(t);
           a.Add(l[t]);
-          b.Add(right(t)[0]);
+          b.Add(q[0]);
+          sdl += static_cast<float>(l[t + fp] - l[t - fp]);
+          sdq += static_cast<float>(q[-2] - q[2]);
         }
-      if (!a.Finish() || !b.Finish()) continue;
+      if (!a.Finish(n) || !b.Finish(n)) continue;
+      const float gmean = (a.k * sdl + b.k * sdq) / static_cast<float>(a.n);
       for (int t = 0; t < n; ++t) {
         if ((skip >> t) & 1u) continue;
         const std::int16_t* q = right(t);
-        const float g = a.k * static_cast<float>(l[t + fp] - l[t - fp]) + b.k * static_cast<float>(q[-2] - q[2]);
+        const float g =
+            a.k * static_cast<float>(l[t + fp] - l[t - fp]) + b.k * static_cast<float>(q[-2] - q[2]) - gmean;
         const float res = a(l[t]) - b(q[0]);
         rg += res * g;
         gg += g * g;
         rr += res * res;
         ++count;
       }
-      --count;  // the offset is a fitted parameter
+      count -= 2;  // offset and gain are fitted
     }
   }
   *out = GnSums{rg, gg, rr, count};
@@ -970,7 +980,7 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
   // of both is the symmetric gradient (as in RefineSymmetric).
   // Only sx enters a divisor. A steep sy just shifts the window's rows: a face seen from above at a
   // grazing angle (the fixture's -y face, about 0.82 px/px) is measured; LocalSlope's surface test
-  // (0.5 + 0.75 px per px of distance) keeps the fit below about 0.9 px/px anyway.
+  // (0.5 + 0.75 px per px of distance) passes slopes up to about 1.25 px/px at the default window.
   if (!(std::abs(sx) <= 0.75f && std::abs(sy) <= 1.5f)) return false;
   const float lscale = 0.5f / (1.0f - sx);
   float d = *d_io;
@@ -1004,42 +1014,47 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
           // Normalized again over the common frames (see GradientSums), in
           // sums of their own: the per-frame sums below skip this pixel.
           Renorm a, b;
+          float sgr = 0, sgl = 0;
           for (int t = 0; t < n; ++t)
             if (!((skip >> t) & 1u)) {
+              const float qm = q[t - fp], q0 = q[t], q1 = q[t + fp], q2 = q[t + 2 * fp];
               a.Add(l[t]);
-              b.Add(q[t] + f * (q[t + fp] - q[t]));
+              b.Add(q0 + f * (q1 - q0));
+              sgr += 0.5f * (g0 * (q1 - qm) + f * (q2 - q0));
+              sgl += static_cast<float>(l[t + fp] - l[t - fp]);
             }
-          if (!a.Finish() || !b.Finish()) {
+          if (!a.Finish(n) || !b.Finish(n)) {
             samples -= n - __builtin_popcount(skip);
+            --used;
             continue;
           }
+          const float gmean = (0.5f * b.k * sgr + lscale * 0.5f * a.k * sgl) / static_cast<float>(a.n);
           for (int t = 0; t < n; ++t) {
             if ((skip >> t) & 1u) continue;
             const float qm = q[t - fp], q0 = q[t], q1 = q[t + fp], q2 = q[t + 2 * fp];
             const float gr = 0.5f * (g0 * (q1 - qm) + f * (q2 - q0));
-            const float g = 0.5f * b.k * gr + lscale * 0.5f * a.k * static_cast<float>(l[t + fp] - l[t - fp]);
+            const float g =
+                0.5f * b.k * gr + lscale * 0.5f * a.k * static_cast<float>(l[t + fp] - l[t - fp]) - gmean;
             const float res = a(l[t]) - b(q0 + f * (q1 - q0));
             crg += res * g;
             cgg += g * g;
             crr += res * res;
             ce += a(l[t]) * a(l[t]) + b(q0 + f * (q1 - q0)) * b(q0 + f * (q1 - q0));
           }
-          --samples;
+          samples -= 2;  // offset and gain are fitted
           continue;
         }
         for (int t = 0; t < n; ++t) {
-          const float on = static_cast<float>(((skip >> t) & 1u) ^ 1u);  // 0 for frames clipped near either
           const float qm = q[t - fp], q0 = q[t], q1 = q[t + fp], q2 = q[t + 2 * fp];
           const float rv = q0 + f * (q1 - q0);
           // Interpolated central differences (half of each: derivatives per px).
           const float gr = 0.5f * (g0 * (q1 - qm) + f * (q2 - q0));
           const float g = 0.5f * gr + lscale * 0.5f * static_cast<float>(l[t + fp] - l[t - fp]);
-          const float res = on * (static_cast<float>(l[t]) - rv);
-          const float gw = on * g;
-          rgt[t] += res * gw;
-          ggt[t] += gw * gw;
+          const float res = static_cast<float>(l[t]) - rv;
+          rgt[t] += res * g;
+          ggt[t] += g * g;
           rrt[t] += res * res;
-          et[t] += on * (static_cast<float>(l[t]) * static_cast<float>(l[t]) + rv * rv);
+          et[t] += static_cast<float>(l[t]) * static_cast<float>(l[t]) + rv * rv;
         }
       }
     }
@@ -1256,7 +1271,9 @@ double SssdMatcher::CentreCorrelation(int x, int y, float disparity) const {
     ll -= sa * sa / used;
     rr -= sb * sb / used;
   }
-  return ll > 0 && rr > 0 ? lr / std::sqrt(static_cast<double>(ll) * rr) : -1.0;
+  // Nearly flat over its frames (below 1 unit per frame, rounding's size): nothing to correlate.
+  if (!(ll > used && rr > used)) return -1.0;
+  return std::clamp(lr / std::sqrt(static_cast<double>(ll) * rr), -1.0, 1.0);
 }
 
 bool SssdMatcher::RefineSymmetric(int x, int y, int d, float* disparity, float* sigma) const {

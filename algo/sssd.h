@@ -14,7 +14,9 @@
 // read off the cost curve, whose shape near the patterns' wraps is far from a
 // parabola. Pixels whose temporal
 // swing is below min_swing_dn (shadow, no projector light) or that saturate in
-// any frame are rejected. Nothing depends on which patterns were projected.
+// more than max_clipped_fraction of their frames are rejected; those clipped
+// in fewer are matched on the frames in which neither image clips. Nothing
+// depends on which patterns were projected.
 #pragma once
 
 #include <cstdint>
@@ -95,11 +97,14 @@ struct SssdConfig {
   // With kSymmetricGradient: a pixel clipped (at or above saturation_dn) in
   // at most this fraction of its frames is not rejected but matched on the
   // frames in which neither image clips: its mean and deviation come from its
-  // unclipped frames, its clipped samples are 0 in the integer search (as if
-  // absent), and the subpixel step, the centre check, the slanted window, the
-  // noise guard and the fill leave every frame clipped in either image out of
-  // both images' sums. Above it the pixel is saturated (0: any clipped frame
-  // saturates it).
+  // unclipped frames, its clipped samples are 0 in the integer search, whose
+  // cost gets the partner's unpaired energy back (the SSD of the common frames;
+  // the correlation it is tested against still counts that energy, so
+  // min_correlation is slightly looser there), and the subpixel step, the
+  // centre check, the slanted window, the noise guard and the fill leave every
+  // frame clipped in either image out and normalize both pixels again over the
+  // common frames (a temporal ZNCC there). Above it the pixel is saturated (0:
+  // any clipped frame saturates it).
   double max_clipped_fraction = 0.25;
   // With kSymmetricGradient: where the surface is slanted, the window's
   // pixels lie at different disparities and one shift for the whole window
