@@ -277,6 +277,7 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
     rowf_[cam] = std::make_unique<float[]>(width);
   }
   erw_rev_ = std::make_unique<std::int32_t[]>(px);
+  reason_ = std::make_unique<std::uint8_t[]>(px);
   step_mask_.reset();
   pass1_.reset();
   cand_.reset();
@@ -614,6 +615,7 @@ void SssdMatcher::MatchBand(Band& band) {
     std::memset(acc, 0, sizeof(std::int32_t) * nd_pad_);
     for (int x = 0; x < 2 * r; ++x) Add(acc, colsum + static_cast<std::size_t>(x) * nd_pad_, nd_pad_);
     float* out = out_.row(y);
+    std::uint8_t* why = reason_.get() + static_cast<std::size_t>(y) * w;
     for (int x = r; x + r < w; ++x) {
       Add(acc, colsum + static_cast<std::size_t>(x + r) * nd_pad_, nd_pad_);
       // Candidates whose right pixel x - d has a whole window inside the image.
@@ -632,9 +634,11 @@ void SssdMatcher::MatchBand(Band& band) {
         RightBest(cost + i0, rbest + kbase + i0, rdisp + kbase + i0, i0, i1 - i0 + 1);
       }
       Sub(acc, colsum + static_cast<std::size_t>(x - r) * nd_pad_, nd_pad_);
+      if (fl[x] != 0) why[x] = fl[x];  // Rejection::kUnlit, kSaturated
       if (fl[x] != 0 || best < 0) continue;
       ldisp[x] = best;
       if (best == i0 || best == i1) {
+        why[x] = static_cast<std::uint8_t>(Rejection::kRangeEdge);
         ++st.edge_rejected;
         ldisp[x] = -1;
         continue;
@@ -650,6 +654,7 @@ void SssdMatcher::MatchBand(Band& band) {
         weak = second != kInfCost && second - best_cost < 0.01 * config_.uniqueness_percent * energy;
       }
       if (weak) {
+        why[x] = static_cast<std::uint8_t>(Rejection::kWeak);
         ++st.weak_rejected;
         ldisp[x] = -1;
         continue;
@@ -667,6 +672,7 @@ void SssdMatcher::MatchBand(Band& band) {
       const bool right_ok = xr >= 0 && xr < w && fr[xr] == 0 && rdisp[k] >= 0;
       if (!right_ok || std::abs(rdisp[k] - ldisp[x]) > config_.lr_tolerance_px) {
         out[x] = kInvalidDisparity;
+        why[x] = static_cast<std::uint8_t>(Rejection::kLeftRight);
         ++st.lr_rejected;
         continue;
       }
@@ -677,6 +683,7 @@ void SssdMatcher::MatchBand(Band& band) {
         // values in the other image: the cost is biased, by whole pixels next
         // to a highlight clipped in one camera only.
         out[x] = kInvalidDisparity;
+        why[x] = static_cast<std::uint8_t>(Rejection::kFlagged);
         ++st.flagged_rejected;
         continue;
       }
@@ -691,12 +698,14 @@ void SssdMatcher::MatchBand(Band& band) {
           // The window matched, the pixel itself does not: the window straddles
           // a depth edge and its other part decided.
           out[x] = kInvalidDisparity;
+          why[x] = static_cast<std::uint8_t>(Rejection::kCentre);
           ++st.weak_rejected;
           continue;
         }
         out[x] = refined;
         sigma_[static_cast<std::size_t>(y) * w + x] = sigma;
       }
+      why[x] = static_cast<std::uint8_t>(Rejection::kNone);
       ++st.valid;
     }
   }
@@ -922,6 +931,7 @@ int SssdMatcher::RejectStepWindows() {
       }
       if (straddles) {
         out_.row(y)[x] = kInvalidDisparity;
+        reason_[static_cast<std::size_t>(y) * w + x] = static_cast<std::uint8_t>(Rejection::kStep);
         ++rejected;
       }
     }
@@ -1194,6 +1204,7 @@ void SssdMatcher::FillBand(Band& band, bool first, bool last) {
       }
       if (!IsValidDisparity(best_d) || (!enclosed && !no_window(best_d))) continue;
       out[x] = best_d;
+      reason_[static_cast<std::size_t>(y) * w + x] = static_cast<std::uint8_t>(Rejection::kNone);
       ++filled;
     }
   }
@@ -1233,6 +1244,7 @@ void SssdMatcher::RefineSlantedBand(Band& band) {
       if (!valid && CentreCorrelation(x, y, d) < config_.min_centre_correlation) continue;
       out[x] = d;
       sigma_[static_cast<std::size_t>(y) * w + x] = sigma;
+      reason_[static_cast<std::size_t>(y) * w + x] = static_cast<std::uint8_t>(Rejection::kNone);
       ++slanted;
       recovered += !valid;
     }
@@ -1324,6 +1336,7 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
 
   for (int y = 0; y < height_; ++y)
     for (int x = 0; x < width_; ++x) disparity.row(y)[x] = kInvalidDisparity;
+  std::memset(reason_.get(), static_cast<int>(Rejection::kNoWindow), static_cast<std::size_t>(width_) * height_);
   if (cand_) std::fill(cand_.get(), cand_.get() + static_cast<std::size_t>(width_) * height_, kInvalidDisparity);
   if (sigma_) std::fill(sigma_.get(), sigma_.get() + static_cast<std::size_t>(width_) * height_, 0.0f);
   ex.Run(band_count_, BandTask, this);
@@ -1346,6 +1359,7 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
       for (int x = 0; x < width_; ++x)
         if (IsValidDisparity(row[x]) && sg[x] > max_sigma) {
           row[x] = kInvalidDisparity;
+          reason_[static_cast<std::size_t>(y) * width_ + x] = static_cast<std::uint8_t>(Rejection::kNoisy);
           ++total.noisy_rejected;
         }
     }

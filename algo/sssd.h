@@ -148,6 +148,24 @@ struct MatchStats {
   int noisy_rejected = 0;  // estimated standard deviation above max_disparity_sigma_px
 };
 
+// Why a left pixel has no disparity (SssdMatcher::reasons()), in the order
+// the matcher tests them; kNone: measured. A stable code: the CLI writes it as
+// rejected.png (docs/result.md) and the figures of docs/accuracy.md count it.
+enum class Rejection : std::uint8_t {
+  kNone = 0,
+  kUnlit = 1,        // temporal swing below min_swing_dn
+  kSaturated = 2,    // clipped in more frames than max_clipped_fraction allows
+  kNoWindow = 3,     // its window or every candidate's lies outside an image
+  kRangeEdge = 4,    // best cost at the edge of the disparity range
+  kWeak = 5,         // window correlation below min_correlation (or not unique)
+  kLeftRight = 6,    // the right pixel's own best match does not point back
+  kFlagged = 7,      // the windows hold more than max_flagged_near unlit/saturated pixels
+  kCentre = 8,       // refinement found no gradient or left the pixel, or its own correlation is low
+  kStep = 9,         // its window straddles a depth edge (max_window_step_px)
+  kNoisy = 10,       // estimated deviation above max_disparity_sigma_px
+};
+inline constexpr int kRejectionCount = 11;
+
 class SssdMatcher {
  public:
   // Allocates every buffer for images of width x height and up to max_frames
@@ -162,6 +180,9 @@ class SssdMatcher {
                MatchStats* stats, Executor* executor = nullptr);
 
   const SssdConfig& config() const { return config_; }
+  // Per left pixel, why the last Match() left it without a disparity
+  // (Rejection values; kNone where it has one).
+  ImageView<const std::uint8_t> reasons() const { return {reason_.get(), width_, height_, width_}; }
   // The kernel Configure() chose (never kAuto).
   SssdKernel kernel() const { return kernel_; }
 
@@ -236,6 +257,7 @@ class SssdMatcher {
   std::unique_ptr<float[]> sigma_;  // kSymmetricGradient: each valid disparity's estimated deviation (px)
   std::unique_ptr<std::int32_t[]> energy_[2], energy_w_[2], erw_rev_;
   std::unique_ptr<std::uint8_t[]> flag_[2];
+  std::unique_ptr<std::uint8_t[]> reason_;  // Rejection per left pixel
   std::unique_ptr<float[]> var_[2], mean_[2], tmpf_[2], rowf_[2];
   std::unique_ptr<std::int32_t[]> tmpi_[2], rowbuf_[2];
   std::unique_ptr<Band[]> bands_;

@@ -8,6 +8,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "algo/sssd.h"
 #include "tools/cv_image.h"
 
 namespace seamhead::tools {
@@ -71,6 +72,36 @@ Status WriteLabelImage(const std::string& path, ImageView<const std::int32_t> la
       if (l == 0) continue;
       const std::uint32_t hsh = l * 2654435761u;  // well-spread colours, stable per label
       img.at<cv::Vec3b>(y, x) = cv::Vec3b(64 + (hsh >> 8) % 192, 64 + (hsh >> 16) % 192, 64 + (hsh >> 24) % 192);
+    }
+  return Write(path, img);
+}
+
+Status WriteRejectionImage(const std::string& path, ImageView<const std::uint8_t> reasons,
+                           ImageView<const float> disparity) {
+  if (reasons.width != disparity.width || reasons.height != disparity.height)
+    return Status::Error(Code::kInvalidArgument, "%s: %dx%d reasons for a %dx%d disparity image", path.c_str(),
+                         reasons.width, reasons.height, disparity.width, disparity.height);
+  // BGR per Rejection value, the legend of docs/result.md.
+  static const cv::Vec3b kColour[kRejectionCount] = {
+      {96, 96, 96},    // measured
+      {0, 0, 0},       // unlit: black
+      {255, 255, 255}, // saturated: white
+      {80, 40, 40},    // no window (image border): dark blue
+      {0, 128, 255},   // range edge: orange
+      {0, 200, 200},   // weak: olive
+      {255, 0, 0},     // left-right: blue
+      {200, 200, 0},   // flagged near: cyan
+      {0, 220, 0},     // centre: green
+      {0, 0, 255},     // depth step: red
+      {0, 255, 255},   // noisy: yellow
+  };
+  cv::Mat img(reasons.height, reasons.width, CV_8UC3);
+  for (int y = 0; y < reasons.height; ++y)
+    for (int x = 0; x < reasons.width; ++x) {
+      const int why = reasons.row(y)[x];
+      cv::Vec3b c = kColour[why < kRejectionCount ? why : 0];
+      if (why == 0 && !IsValidDisparity(disparity.row(y)[x])) c = cv::Vec3b(255, 0, 255);  // speckle filter
+      img.at<cv::Vec3b>(y, x) = c;
     }
   return Write(path, img);
 }

@@ -26,6 +26,12 @@ Status WriteErrorMap(const std::string& path, ImageView<const float> error_mm, d
 // Raw little-endian float32 dump (width, height as int32 header) for analysis.
 Status WriteFloatImage(const std::string& path, ImageView<const float> img);
 
+// Why pixels have no disparity (SssdMatcher::reasons(), Rejection): a colour
+// per reason (docs/result.md has the legend); measured pixels grey, and
+// magenta where the matcher measured a pixel the speckle filter then removed.
+Status WriteRejectionImage(const std::string& path, ImageView<const std::uint8_t> reasons,
+                           ImageView<const float> disparity);
+
 // A colour per region label (0: black), for people to see a segmentation.
 Status WriteLabelImage(const std::string& path, ImageView<const std::int32_t> labels);
 

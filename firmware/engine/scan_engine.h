@@ -77,6 +77,7 @@ class ScanEngine {
   const Rectification& rectification() const { return rect_geom_; }
   const StereoCalibration& calibration() const { return calib_; }
   const SssdConfig& matcher_config() const { return pipeline_.matcher_config(); }
+  ImageView<const std::uint8_t> rejections() const { return pipeline_.rejections(); }
   // Rectified left camera -> robot frame.
   const Eigen::Matrix4d& robot_from_rect() const { return pipeline_.robot_from_rect(); }
   const hal::Devices& devices() const { return devices_; }

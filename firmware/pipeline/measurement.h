@@ -73,6 +73,9 @@ class MeasurementPipeline {
   const SeamSet& seams() const { return seams_; }
   const SeamExtractor& seam_extractor() const { return seam_extractor_; }
   const SssdConfig& matcher_config() const { return matcher_.config(); }
+  // Why the matcher left each rectified left pixel without a disparity
+  // (Rejection; kNone also where the speckle filter removed it afterwards).
+  ImageView<const std::uint8_t> rejections() const { return matcher_.reasons(); }
   // The mesh settings the last Run() used (the scan's, with the viewpoint of SetRobotFromRect).
   const MeshConfig& mesh_config() const { return config_.mesh; }
   const Eigen::Matrix4d& robot_from_rect() const { return robot_from_rect_; }

@@ -1,11 +1,13 @@
 // Spacetime matcher on synthetic sequences with exactly known disparity.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <cstring>
 #include <random>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "algo/core/executor.h"
@@ -75,9 +77,39 @@ struct Sequence {
 
 struct MatchRun {
   std::vector<float> disp = std::vector<float>(kW * kH);
+  std::vector<std::uint8_t> why = std::vector<std::uint8_t>(kW * kH);  // SssdMatcher::reasons()
   MatchStats stats;
   Status status;
+  int Count(Rejection r) const { return static_cast<int>(std::count(why.begin(), why.end(), static_cast<std::uint8_t>(r))); }
 };
+
+// Every match: a pixel has a disparity exactly where its reason is kNone, and
+// each reason is counted in its MatchStats field (exactly when the fill, which
+// measures rejected pixels again, measured none).
+void CheckReasons(const MatchRun& r) {
+  int mismatched = 0;
+  for (int i = 0; i < kW * kH; ++i) mismatched += IsValidDisparity(r.disp[i]) != (r.why[i] == 0);
+  EXPECT_EQ(mismatched, 0) << "pixels whose reason disagrees with their disparity";
+  const MatchStats& st = r.stats;
+  EXPECT_EQ(r.Count(Rejection::kNone), st.valid);
+  const std::pair<Rejection, int> counted[] = {
+      {Rejection::kUnlit, st.unlit},         {Rejection::kSaturated, st.saturated},
+      {Rejection::kRangeEdge, st.edge_rejected}, {Rejection::kLeftRight, st.lr_rejected},
+      {Rejection::kFlagged, st.flagged_rejected}, {Rejection::kStep, st.step_rejected},
+      {Rejection::kNoisy, st.noisy_rejected}};
+  for (const auto& [reason, stat] : counted) {
+    // Unlit and saturated pixels of the border columns are counted, but their reason is kNoWindow.
+    if (st.filled == 0 && reason != Rejection::kUnlit && reason != Rejection::kSaturated)
+      EXPECT_EQ(r.Count(reason), stat) << "reason " << static_cast<int>(reason);
+    else
+      EXPECT_LE(r.Count(reason), stat) << "reason " << static_cast<int>(reason);
+  }
+  const int weak = r.Count(Rejection::kWeak) + r.Count(Rejection::kCentre);
+  if (st.filled == 0)
+    EXPECT_EQ(weak, st.weak_rejected);
+  else
+    EXPECT_LE(weak, st.weak_rejected);
+}
 
 MatchRun Match(Sequence& s, SssdConfig c) {
   SssdMatcher m;
@@ -85,6 +117,9 @@ MatchRun Match(Sequence& s, SssdConfig c) {
   r.status = m.Configure(kW, kH, s.n, c);
   if (!r.status.ok()) return r;
   r.status = m.Match(s.lv, s.rv, {r.disp.data(), kW, kH, kW}, &r.stats);
+  const ImageView<const std::uint8_t> why = m.reasons();
+  for (int y = 0; y < kH; ++y) std::copy(why.row(y), why.row(y) + kW, r.why.begin() + y * kW);
+  if (r.status.ok()) CheckReasons(r);
   return r;
 }
 
@@ -241,6 +276,10 @@ TEST(Sssd, RejectsUnlitAndSaturatedPixels) {
   }
   EXPECT_GT(r.stats.unlit, 40 * 80);
   EXPECT_GT(r.stats.saturated, 30 * 80);
+  for (int y = 4; y < kH - 4; ++y) {
+    EXPECT_EQ(r.why[y * kW + 170], static_cast<std::uint8_t>(Rejection::kUnlit)) << y;
+    EXPECT_EQ(r.why[y * kW + 245], static_cast<std::uint8_t>(Rejection::kSaturated)) << y;
+  }
 }
 
 TEST(Sssd, LeftRightCheckRemovesOccludedBackground) {
@@ -280,6 +319,7 @@ TEST(Sssd, LeftRightCheckRemovesOccludedBackground) {
   EXPECT_LT(wrongly_valid, occluded / 20) << "occluded pixels given a wrong disparity";
   EXPECT_GT(fg_ok, fg_n * 90 / 100);
   EXPECT_GT(r.stats.lr_rejected + r.stats.weak_rejected, 0);
+  EXPECT_GT(r.Count(Rejection::kLeftRight), 0) << "the occluded band says why it has no disparity";
 }
 
 TEST(Sssd, RefusesMismatchedInputs) {

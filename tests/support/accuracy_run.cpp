@@ -32,6 +32,10 @@ Result<AccuracyRun> RunAccuracy(const sim::RigConfig& rig, const sim::Scene& sce
   run.ours.Allocate(disp.width, disp.height);
   for (int y = 0; y < disp.height; ++y)
     for (int x = 0; x < disp.width; ++x) run.ours.view().at(x, y) = disp.row(y)[x];
+  const ImageView<const std::uint8_t> why = engine.rejections();
+  run.rejections.Allocate(why.width, why.height);
+  for (int y = 0; y < why.height; ++y)
+    for (int x = 0; x < why.width; ++x) run.rejections.view().at(x, y) = why.row(y)[x];
 
   std::vector<cv::Mat> left, right;
   for (int i = 0; i < engine.plan().count; ++i) {

@@ -20,6 +20,7 @@ namespace seamhead::test {
 struct AccuracyRun {
   tools::SurfaceTruth truth;
   Image<float> ours, oracle;                // disparity, rectified left
+  Image<std::uint8_t> rejections;           // seamhead's Rejection per pixel
   tools::SurfaceReport ours_all, oracle_all;  // every valid pixel of each
   tools::SurfaceReport ours_common, oracle_common;  // the pixels both keep
   fw::ScanReport scan;

@@ -6,6 +6,8 @@
 // Figures: RMS distance of the cloud points from the true surface, mean signed
 // error, fraction of points more than 1 mm off, valid fraction of the lit
 // pixels; "common": RMS of both on the pixels both keep, and its ratio.
+#include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -90,6 +92,18 @@ int main(int argc, char** argv) {
         }
     }
     const auto& surf = run->truth.surfaces();
+    // Per surface: why seamhead has no disparity where the oracle has one
+    // (Rejection codes; "speckle": the matcher measured it, the filter removed it).
+    std::vector<std::array<int, kRejectionCount + 1>> lost(surf.size());
+    for (auto& l : lost) l.fill(0);
+    for (int y = 0; y < run->ours.view().height; ++y)
+      for (int x = 0; x < run->ours.view().width; ++x) {
+        const int k = run->truth.SurfaceAt(x, y);
+        if (k < 0 || IsValidDisparity(run->ours.view().at(x, y)) || !IsValidDisparity(run->oracle.view().at(x, y)))
+          continue;
+        const int why = run->rejections.view().at(x, y);
+        ++lost[k][why == 0 ? kRejectionCount : std::min(why, kRejectionCount - 1)];
+      }
     for (std::size_t k = 0; k < surf.size(); ++k) {
       if (surf[k].lit_pixels < min_pixels) continue;
       const tools::SurfaceAccuracy& o = run->ours_all.surfaces[k];
@@ -103,6 +117,12 @@ int main(int argc, char** argv) {
           oc.rms_mm, rc.rms_mm, rc.rms_mm > 0 ? oc.rms_mm / rc.rms_mm : 0.0);
       std::fprintf(stderr, "  %s: ours mean|e| %.4f p95 %.4f max %.2f; oracle mean|e| %.4f p95 %.4f max %.2f\n",
                    surf[k].name.c_str(), o.mean_abs_mm, o.p95_mm, o.max_abs_mm, r.mean_abs_mm, r.p95_mm, r.max_abs_mm);
+      static constexpr const char* kWhy[kRejectionCount + 1] = {
+          "", "unlit", "saturated", "no-window", "range-edge", "weak", "lr", "flagged", "centre", "step", "noisy", "speckle"};
+      std::fprintf(stderr, "  %s: oracle-only pixels:", surf[k].name.c_str());
+      for (int i = 1; i <= kRejectionCount; ++i)
+        if (lost[k][i] > 0) std::fprintf(stderr, " %s %d", kWhy[i], lost[k][i]);
+      std::fprintf(stderr, "\n");
       std::fflush(stdout);
     }
   }

@@ -129,6 +129,18 @@ TEST_F(PlateScan, WritesResultCloudAndDisparity) {
   EXPECT_EQ(disp.type(), CV_16UC1);
   EXPECT_EQ(disp.cols, 1280);
   EXPECT_EQ(disp.rows, 1024);
+  // rejected.png: grey exactly where disparity.png has a disparity (0 there: none).
+  const cv::Mat why = cv::imread(dir_ + "/scan/rejected.png", cv::IMREAD_COLOR);
+  ASSERT_EQ(why.size(), disp.size());
+  long grey = 0, disagree = 0;
+  for (int y = 0; y < why.rows; ++y)
+    for (int x = 0; x < why.cols; ++x) {
+      const bool measured = why.at<cv::Vec3b>(y, x) == cv::Vec3b(96, 96, 96);
+      grey += measured;
+      disagree += measured != (disp.at<std::uint16_t>(y, x) != 0);
+    }
+  EXPECT_EQ(grey, valid);
+  EXPECT_EQ(disagree, 0);
 }
 
 TEST_F(PlateScan, OpenThreeDReadsTheCloudAndFindsThePlate) {

@@ -30,6 +30,7 @@ Status WriteOutputs(const Options& o, const fw::ScanReport& r, const fw::ScanEng
   SH_TRY(tools::MakeDirectory(o.out));
   const int offset = tools::DisparityPngOffset(engine.matcher_config());
   SH_TRY(tools::WriteDisparityPng(o.out + "/disparity.png", engine.disparity(), offset));
+  SH_TRY(tools::WriteRejectionImage(o.out + "/rejected.png", engine.rejections(), engine.disparity()));
   SH_TRY(fw::WritePly(o.out + "/cloud.ply", engine.points()));
   if (engine.config().mesh_enabled) SH_TRY(fw::WriteMeshPly(o.out + "/mesh.ply", engine.pipeline().mesh()));
   if (!engine.pipeline().labels().empty())
@@ -63,7 +64,7 @@ void PrintSummary(const Options& o, const fw::ScanReport& r, const fw::ScanEngin
   else if (engine.config().fit_up.taught_points > 0)
     std::fprintf(stderr, "[seamhead] fit-up: NO-GO: %s\n", r.fit_up.reason);
   std::fprintf(stderr,
-               "[seamhead] wrote %s/{cloud.ply, mesh.ply, disparity.png, segments.png, seams.png, seam_*.csv, "
+               "[seamhead] wrote %s/{cloud.ply, mesh.ply, disparity.png, rejected.png, segments.png, seams.png, seam_*.csv, "
                "result.json}\n",
                o.out.c_str());
 }
