@@ -16,7 +16,13 @@ option(SEAMHEAD_HOST_TOOLS "Build the host tools (OpenCV)" ON)
 
 add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
 if(SEAMHEAD_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # Every UBSan check but two, which nearly double the build of the Eigen-heavy
+  # files (algo/fit_quadric.cpp at -O1: 48 s with them, 29 s without, 21 s
+  # unsanitized): `null`, whose dereference ASan reports anyway (SEGV with its
+  # stack), and `alignment` (the only casts between pointer types are the SIMD
+  # kernels' unaligned loads and socket addresses).
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -10,12 +10,14 @@ find_package(yaml-cpp REQUIRED)
 # device and tool code makes is still checked (instrumenting the tests as well
 # doubled the sanitizer build, about 9 min on 2 cores).
 add_compile_options(-O1)
-# Test files are compiled one by one even in a unity build (scripts/test's
-# sanitizer build): each keeps its own small helpers (kW, Segment, ...).
+# Test programs of one file each are plain builds. unit_tests and
+# can_unit_tests are unity builds (8 files each): every file of theirs keeps its
+# helpers (kW, Segment, ...) in its own namespace, seamhead::test_<file>.
 set(CMAKE_UNITY_BUILD OFF)
 if(SEAMHEAD_SANITIZE)
   get_property(seamhead_test_opts DIRECTORY PROPERTY COMPILE_OPTIONS)
-  list(REMOVE_ITEM seamhead_test_opts -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+  list(REMOVE_ITEM seamhead_test_opts -fsanitize=address,undefined -fno-sanitize=alignment,null
+    -fno-sanitize-recover=undefined)
   set_property(DIRECTORY PROPERTY COMPILE_OPTIONS ${seamhead_test_opts})
 endif()
 
@@ -57,6 +59,7 @@ add_executable(unit_tests
   tools/test_sim_eval_seams.cpp
   comms/test_modbus_map.cpp
   comms/test_modbus_tcp.cpp)
+set_target_properties(unit_tests PROPERTIES UNITY_BUILD ON)
 target_include_directories(unit_tests PRIVATE support)
 target_link_libraries(unit_tests PRIVATE seamhead_tools seamhead_hal_mock seamhead_hal_null seamhead_comms seamhead_modbus_tcp yaml-cpp GTest::gtest GTest::gtest_main)
 target_compile_definitions(unit_tests PRIVATE ${SEAMHEAD_TEST_DEFS})
@@ -213,6 +216,7 @@ target_sources(unit_tests PRIVATE comms/test_modbus_adu.cpp)
 
 # ---- CAN protocol and link (comms/can_protocol, comms/can_link; docs/can.md) ----------------------------
 add_executable(can_unit_tests comms/test_can_protocol.cpp comms/test_can_link.cpp)
+set_target_properties(can_unit_tests PROPERTIES UNITY_BUILD ON)
 target_link_libraries(can_unit_tests PRIVATE seamhead_comms nlohmann_json::nlohmann_json GTest::gtest GTest::gtest_main)
 target_compile_definitions(can_unit_tests PRIVATE SEAMHEAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # SocketCan.* need a kernel with CAN: they run inside the VM (vm.can_service), which fails if they skip.

@@ -31,7 +31,7 @@
 #include "alloc_counter.h"
 #endif
 
-namespace seamhead {
+namespace seamhead::test_corner_measure {
 namespace {
 
 #ifndef SEAMHEAD_CORNER_FIXTURE
@@ -582,4 +582,4 @@ TEST(CornerMeasureFixture, ClickedVerticesThroughTheRecoveredCalibration) {
 #endif  // SEAMHEAD_CORNER_FIXTURE
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_corner_measure

@@ -12,7 +12,7 @@
 #include "algo/sssd.h"
 #include "synthetic_scene.h"
 
-namespace seamhead {
+namespace seamhead::test_diffusion {
 namespace {
 
 constexpr int kW = 1280, kH = 1024;
@@ -187,4 +187,4 @@ TEST(Diffusion, ConfigurationAndSizeErrors) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_diffusion

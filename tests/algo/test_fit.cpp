@@ -16,7 +16,7 @@
 #include "algo/fit_quadric.h"
 #include "algo/min_area_rect.h"
 
-namespace seamhead {
+namespace seamhead::test_fit {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
@@ -420,4 +420,4 @@ TEST(MinAreaRectangle, DegenerateInputFailsClearly) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_fit

@@ -6,7 +6,7 @@
 #include "algo/geometry.h"
 #include "algo/random.h"
 
-namespace seamhead {
+namespace seamhead::test_geometry {
 namespace {
 
 TEST(Geometry, RotationChecks) {
@@ -84,4 +84,4 @@ TEST(Random, DeterministicAndNormal) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_geometry

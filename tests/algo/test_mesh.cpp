@@ -10,7 +10,7 @@
 #include "algo/mesh.h"
 #include "synthetic_scene.h"
 
-namespace seamhead {
+namespace seamhead::test_mesh {
 namespace {
 
 // A 40 x 30 x 25 mm block on a table, seen obliquely from about 400 mm.
@@ -152,4 +152,4 @@ TEST(GridMesher, FullSizeTimingAndErrors) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_mesh

@@ -13,7 +13,7 @@
 #include "algo/core/image.h"
 #include "algo/patterns.h"
 
-namespace seamhead {
+namespace seamhead::test_patterns {
 namespace {
 
 bool Contains(const char* s, const char* part) {
@@ -391,4 +391,4 @@ TEST(PatternType, NamesRoundTrip) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_patterns

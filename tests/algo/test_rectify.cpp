@@ -12,7 +12,7 @@
 #include "tools/calibration_files.h"
 #include "algo/stereo_rectify.h"
 
-namespace seamhead {
+namespace seamhead::test_rectify {
 namespace {
 
 const std::string kSrc = SEAMHEAD_SOURCE_DIR;
@@ -171,4 +171,4 @@ TEST(Rectify, RejectsWrongSizes) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_rectify

@@ -11,7 +11,7 @@
 #include "algo/bspline.h"
 #include "algo/random.h"
 
-namespace seamhead {
+namespace seamhead::test_seam_curve {
 namespace {
 
 // An S-shaped seam in space, t in [0, 1]: 240 mm along x, +-25 mm in y, a gentle rise in z.
@@ -190,4 +190,4 @@ TEST(SeamCurve, DegenerateInputsFailClearly) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_seam_curve

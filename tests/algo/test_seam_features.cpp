@@ -14,7 +14,7 @@
 #include "algo/seam_morphology.h"
 #include "algo/seam_spline.h"
 
-namespace seamhead {
+namespace seamhead::test_seam_features {
 namespace {
 
 constexpr int kW = 1280, kH = 1024;
@@ -382,4 +382,4 @@ TEST(SeamFeatures, RefusesBadConfigurationAndImages) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_seam_features

@@ -12,7 +12,7 @@
 
 #include "primitive_fixtures.h"
 
-namespace seamhead {
+namespace seamhead::test_seam_intersect {
 namespace {
 
 Primitive Cylinder(const Eigen::Vector3d& axis, const Eigen::Vector3d& p, double r, int region) {
@@ -161,4 +161,4 @@ TEST(SeamIntersect, DegenerateInputsFailClearly) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_seam_intersect

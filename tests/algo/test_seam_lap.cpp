@@ -27,7 +27,7 @@
 
 #include "primitive_fixtures.h"
 
-namespace seamhead {
+namespace seamhead::test_seam_lap {
 namespace {
 
 constexpr double kDeg = M_PI / 180;
@@ -774,4 +774,4 @@ TEST(SeamLapNoAlloc, FindAllocatesNothingAfterConfigure) {
 #endif  // SEAMHEAD_ALLOC_COUNTER
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_seam_lap

@@ -15,7 +15,7 @@
 #include "algo/random.h"
 #include "algo/seam_offset.h"
 
-namespace seamhead {
+namespace seamhead::test_seam_offset {
 namespace {
 
 Eigen::Vector3d S(double t) {
@@ -123,4 +123,4 @@ TEST(SeamOffset, DegenerateInputsFailClearly) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_seam_offset

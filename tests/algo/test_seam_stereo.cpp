@@ -13,7 +13,7 @@
 #include "algo/seam_features.h"
 #include "algo/seam_stereo.h"
 
-namespace seamhead {
+namespace seamhead::test_seam_stereo {
 namespace {
 
 constexpr int kW = 1280, kH = 1024;
@@ -292,4 +292,4 @@ TEST(SeamStereo, DegenerateInputsFailClearly) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_seam_stereo

@@ -11,7 +11,7 @@
 #include "algo/segmentation.h"
 #include "synthetic_scene.h"
 
-namespace seamhead {
+namespace seamhead::test_segmentation {
 namespace {
 
 constexpr int kW = 1280, kH = 1024;
@@ -208,4 +208,4 @@ TEST(Segmentation, ErrorsAndConfiguration) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_segmentation

@@ -7,7 +7,7 @@
 #include "algo/speckle.h"
 #include "algo/sssd.h"
 
-namespace seamhead {
+namespace seamhead::test_speckle {
 namespace {
 
 constexpr int kW = 80, kH = 60;
@@ -70,4 +70,4 @@ TEST(Speckle, RefusesAMapOfTheWrongSize) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_speckle

@@ -14,7 +14,7 @@
 #include "algo/sssd.h"
 #include "config/limits.h"
 
-namespace seamhead {
+namespace seamhead::test_sssd {
 namespace {
 
 constexpr int kW = 320, kH = 96;
@@ -429,9 +429,9 @@ TEST(Sssd, ThreadedBandsGiveTheSameDisparityAsOneThread) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_sssd
 
-namespace seamhead {
+namespace seamhead::test_sssd {
 namespace {
 
 // A plane slanted in x: disparity d0 + s x at left pixel x, under dual
@@ -649,4 +649,4 @@ TEST(Sssd, SlantedWindowLeavesFrontoParallelSurfacesAlone) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_sssd

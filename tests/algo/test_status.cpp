@@ -6,7 +6,7 @@
 #include "algo/core/fixed_vector.h"
 #include "algo/core/status.h"
 
-namespace seamhead {
+namespace seamhead::test_status {
 namespace {
 
 Status Inner(int v) {
@@ -91,4 +91,4 @@ TEST(FixedVector, HoldsUpToItsCapacityAndRefusesMore) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_status

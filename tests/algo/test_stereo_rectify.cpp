@@ -11,7 +11,7 @@
 
 #include "algo/stereo_rectify.h"
 
-namespace seamhead {
+namespace seamhead::test_stereo_rectify {
 namespace {
 
 constexpr double kDeg = M_PI / 180.0;
@@ -218,4 +218,4 @@ TEST(StereoRectify, RefusesVerticallyStackedCameras) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_stereo_rectify

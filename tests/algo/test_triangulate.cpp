@@ -9,7 +9,7 @@
 #include "algo/sssd.h"
 #include "algo/triangulate.h"
 
-namespace seamhead {
+namespace seamhead::test_triangulate {
 namespace {
 
 TEST(Triangulate, MatchesReprojectImageTo3DAndMovesIntoTheRobotFrame) {
@@ -70,4 +70,4 @@ TEST(Triangulate, RefusesAShortBufferAndAWrongGrayImage) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_triangulate

@@ -13,7 +13,7 @@
 #include "algo/workpiece_model.h"
 #include "synthetic_scene.h"
 
-namespace seamhead {
+namespace seamhead::test_workpiece_model {
 namespace {
 
 constexpr int kW = 1280, kH = 1024;
@@ -207,4 +207,4 @@ TEST(WorkpieceModel, ErrorsAndConfiguration) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_workpiece_model

@@ -21,7 +21,7 @@
 #include "alloc_counter.h"
 #endif
 
-namespace seamhead::comms {
+namespace seamhead::comms::test_can_link {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -725,4 +725,4 @@ TEST(CanLinkNoAlloc, NothingAllocatesAfterOpen) {
 #endif  // SEAMHEAD_ALLOC_COUNTER
 
 }  // namespace
-}  // namespace seamhead::comms
+}  // namespace seamhead::comms::test_can_link

@@ -20,7 +20,7 @@
 
 #include "comms/can_protocol.h"
 
-namespace seamhead::comms::can {
+namespace seamhead::comms::can::test_can_protocol {
 namespace {
 
 // ---------------------------------------------------------------------------------------------------
@@ -633,4 +633,4 @@ TEST(CanDbcDecoder, WrongLengthFailsAndBadCrcIsSeen) {
 }
 
 }  // namespace
-}  // namespace seamhead::comms::can
+}  // namespace seamhead::comms::can::test_can_protocol

@@ -18,7 +18,7 @@
 
 #include "modbus_fixtures.h"
 
-namespace seamhead::comms {
+namespace seamhead::comms::test_modbus_map {
 namespace {
 
 using Regs = std::array<std::uint16_t, kMaxReadQuantity>;
@@ -566,4 +566,4 @@ TEST(ModbusPublish, ReaderNeverSeesATornImage) {
 }
 
 }  // namespace
-}  // namespace seamhead::comms
+}  // namespace seamhead::comms::test_modbus_map

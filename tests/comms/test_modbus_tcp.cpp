@@ -17,7 +17,7 @@
 #include <thread>
 #include <vector>
 
-namespace seamhead::comms {
+namespace seamhead::comms::test_modbus_tcp {
 namespace {
 
 using namespace std::chrono_literals;
@@ -171,4 +171,4 @@ TEST(ModbusTcp, ADescriptorBeyondFdSetsizeIsRefusedNotAnAbort) {
 }
 
 }  // namespace
-}  // namespace seamhead::comms
+}  // namespace seamhead::comms::test_modbus_tcp

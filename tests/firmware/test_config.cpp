@@ -12,7 +12,7 @@
 #include "firmware/head/head_config.h"
 #include "test_util.h"
 
-namespace seamhead {
+namespace seamhead::test_config {
 namespace {
 
 using test::Contains;
@@ -331,4 +331,4 @@ TEST(Config, CaptureTimingKeys) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_config

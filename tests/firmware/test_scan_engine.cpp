@@ -12,7 +12,7 @@
 #include "hal/null/null_devices.h"
 #include "test_util.h"
 
-namespace seamhead {
+namespace seamhead::test_scan_engine {
 namespace {
 
 using test::Contains;
@@ -297,4 +297,4 @@ TEST(ScanEngine, OnTheNullBackendAScanFailsCleanly) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_scan_engine

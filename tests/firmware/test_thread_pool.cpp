@@ -10,7 +10,7 @@
 
 #include "firmware/engine/thread_pool.h"
 
-namespace seamhead {
+namespace seamhead::test_thread_pool {
 namespace {
 
 struct Tally {
@@ -54,4 +54,4 @@ TEST(ThreadPool, OneThreadRunsInlineInOrder) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_thread_pool

@@ -12,7 +12,7 @@
 
 #include "sim_fixtures.h"
 
-namespace seamhead {
+namespace seamhead::test_hal_sim {
 namespace {
 
 
@@ -209,4 +209,4 @@ TEST(SimHead, GroundTruthDepthAndShadows) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_hal_sim

@@ -4,7 +4,7 @@
 #include "hal/mock/mock_clock.h"
 #include "hal/null/null_devices.h"
 
-namespace seamhead {
+namespace seamhead::test_null {
 namespace {
 
 TEST(NullBackend, AnswersWithoutDevices) {
@@ -28,4 +28,4 @@ TEST(NullBackend, AnswersWithoutDevices) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_null

@@ -9,7 +9,7 @@
 #include "hal/replay/replay_head.h"
 #include "test_util.h"
 
-namespace seamhead {
+namespace seamhead::test_replay_head {
 namespace {
 
 using test::Contains;
@@ -77,4 +77,4 @@ TEST(ReplayHead, OneFrameLentAtATimeAndFlushReplaysFromTheStart) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_replay_head

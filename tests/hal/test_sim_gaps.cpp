@@ -15,7 +15,7 @@
 #include "sim_fixtures.h"
 #include "test_util.h"
 
-namespace seamhead {
+namespace seamhead::test_sim_gaps {
 namespace {
 
 using test::Contains;
@@ -270,4 +270,4 @@ TEST(SimGap, RendersDarkWithItsTrueWidth) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_sim_gaps

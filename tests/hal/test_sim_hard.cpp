@@ -25,7 +25,7 @@
 #include "alloc_counter.h"
 #endif
 
-namespace seamhead {
+namespace seamhead::test_sim_hard {
 namespace {
 
 const std::string kSrc = SEAMHEAD_SOURCE_DIR;
@@ -575,4 +575,4 @@ TEST(SimHardNoAlloc, ExposuresAllocateNothingWithEveryEffectOn) {
 #endif  // SEAMHEAD_ALLOC_COUNTER
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_sim_hard

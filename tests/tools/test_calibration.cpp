@@ -52,10 +52,11 @@ TEST(CalibrateRealPhotos, OpenCvStereoSampleBeatsTheSampleByAQuarter) {
 TEST(CalibrateRealPhotos, BadInputIsRefusedWithTheFile) {
   auto pairs = tools::PairsFromList(kData + "/stereo_calib.xml");
   ASSERT_TRUE(pairs.ok());
-  // A board size that does not match.
-  auto r = tools::CalibrateStereo(*pairs, {10, 7, 25.0});
+  // A board size that does not match (three pairs: a search that finds nothing is the slowest).
+  const std::vector<tools::ImagePair> three(pairs->begin(), pairs->begin() + 3);
+  auto r = tools::CalibrateStereo(three, {10, 7, 25.0});
   ASSERT_FALSE(r.ok());
-  EXPECT_TRUE(Contains(r.status().message(), "board 10x7 not found in any of 13 pairs"))
+  EXPECT_TRUE(Contains(r.status().message(), "board 10x7 not found in any of 3 pairs"))
       << r.status().message();
   // Fewer than three usable pairs.
   std::vector<tools::ImagePair> two(pairs->begin(), pairs->begin() + 2);

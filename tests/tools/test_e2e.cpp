@@ -1,8 +1,11 @@
 // The command line end to end: a simulated plate scan meets the accuracy
 // target, its saved capture replays to the same result, and bad inputs are
 // refused with one line that names the file.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/file.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -71,12 +74,42 @@ void ExpectOneLineError(const CliRun& r, const std::string& must_name) {
   EXPECT_TRUE(Contains(error_line, must_name)) << "expected '" << must_name << "' in: " << error_line;
 }
 
+// ctest runs every test in a process of its own; the PlateScan tests share one
+// scan of the plate (scan/ and capture/), made by the first process under a
+// lock and reused by the others. The shared directory is named for the
+// seamhead binary and the configuration files it reads, so a rebuilt binary or
+// an edited config scans again. Each process writes its own outputs elsewhere.
+CliRun SharedPlateScan(const std::string& own_dir) {
+  std::uintmax_t key = 0;
+  for (const std::string& f : {kBin, kSrc + "/config/scenes/plate.yaml", kSrc + "/config/scan.yaml",
+                               kSrc + "/config/rig.yaml"})
+    key = key * 1000003u + fs::file_size(f) +
+          static_cast<std::uintmax_t>(fs::last_write_time(f).time_since_epoch().count());
+  const std::string shared = (fs::temp_directory_path() / ("seamhead_e2e_plate_" + std::to_string(key))).string();
+  const int lock = ::open((shared + ".lock").c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  if (lock >= 0) ::flock(lock, LOCK_EX);
+  CliRun r;
+  if (std::ifstream done(shared + "/cli.rc"); done >> r.exit_code) {
+    r.err = Slurp(shared + "/cli.err");
+  } else {
+    fs::remove_all(shared);
+    fs::create_directories(shared);
+    r = Cli("scan --sim " + kSrc + "/config/scenes/plate.yaml --out " + shared + "/scan --save-capture " + shared +
+            "/capture");
+    std::ofstream(shared + "/cli.err") << r.err;
+    std::ofstream(shared + "/cli.rc") << r.exit_code;  // last: the scan is complete
+  }
+  if (lock >= 0) ::close(lock);
+  fs::create_directory_symlink(shared + "/scan", own_dir + "/scan");
+  fs::create_directory_symlink(shared + "/capture", own_dir + "/capture");
+  return r;
+}
+
 class PlateScan : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = test::TempDir("e2e");
-    run_ = Cli("scan --sim " + kSrc + "/config/scenes/plate.yaml --out " + dir_ + "/scan --save-capture " +
-               dir_ + "/capture");
+    run_ = SharedPlateScan(dir_);
   }
   static std::string dir_;
   static CliRun run_;

@@ -9,7 +9,7 @@
 #include "tools/registration.h"
 #include "test_util.h"
 
-namespace seamhead {
+namespace seamhead::test_registration {
 namespace {
 
 using test::Contains;
@@ -146,4 +146,4 @@ TEST(HandEye, StationFileRefusesBadRotations) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_registration

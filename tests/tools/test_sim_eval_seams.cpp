@@ -14,7 +14,7 @@
 
 #include "sim_fixtures.h"
 
-namespace seamhead {
+namespace seamhead::test_sim_eval_seams {
 namespace {
 
 
@@ -236,4 +236,4 @@ TEST(SimEvalSeams, VisibilityOfTheOtherScenes) {
 }
 
 }  // namespace
-}  // namespace seamhead
+}  // namespace seamhead::test_sim_eval_seams
