@@ -18,9 +18,11 @@ add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
 if(SEAMHEAD_SANITIZE)
   # Every UBSan check but two, which nearly double the build of the Eigen-heavy
   # files (algo/fit_quadric.cpp at -O1: 48 s with them, 29 s without, 21 s
-  # unsanitized): `null`, whose dereference ASan reports anyway (SEGV with its
-  # stack), and `alignment` (the only casts between pointer types are the SIMD
-  # kernels' unaligned loads and socket addresses).
+  # unsanitized): `null` (ASan still reports a null dereference that touches
+  # memory, SEGV with its stack; a member call on null that touches nothing, or
+  # a reference bound to null, goes unreported) and `alignment` (casts between
+  # pointer types are the SIMD kernels' unaligned loads, socket addresses, and
+  # opaque library handles).
   add_compile_options(-fsanitize=address,undefined -fno-sanitize=alignment,null -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -634,7 +634,9 @@ void SssdMatcher::MatchBand(Band& band) {
         RightBest(cost + i0, rbest + kbase + i0, rdisp + kbase + i0, i0, i1 - i0 + 1);
       }
       Sub(acc, colsum + static_cast<std::size_t>(x - r) * nd_pad_, nd_pad_);
-      if (fl[x] != 0) why[x] = fl[x];  // Rejection::kUnlit, kSaturated
+      static_assert(static_cast<int>(Rejection::kUnlit) == 1 && static_cast<int>(Rejection::kSaturated) == 2,
+                    "the flag codes of Normalize() are the reasons");
+      if (fl[x] != 0) why[x] = fl[x];
       if (fl[x] != 0 || best < 0) continue;
       ldisp[x] = best;
       if (best == i0 || best == i1) {

@@ -155,10 +155,10 @@ enum class Rejection : std::uint8_t {
   kNone = 0,
   kUnlit = 1,        // temporal swing below min_swing_dn
   kSaturated = 2,    // clipped in more frames than max_clipped_fraction allows
-  kNoWindow = 3,     // its window or every candidate's lies outside an image
+  kNoWindow = 3,     // its window or every candidate's lies outside an image (also unlit or saturated there)
   kRangeEdge = 4,    // best cost at the edge of the disparity range
   kWeak = 5,         // window correlation below min_correlation (or not unique)
-  kLeftRight = 6,    // the right pixel's own best match does not point back
+  kLeftRight = 6,    // the right pixel's own best match does not point back, or it is unlit/saturated
   kFlagged = 7,      // the windows hold more than max_flagged_near unlit/saturated pixels
   kCentre = 8,       // refinement found no gradient or left the pixel, or its own correlation is low
   kStep = 9,         // its window straddles a depth edge (max_window_step_px)

@@ -10,9 +10,9 @@ find_package(yaml-cpp REQUIRED)
 # device and tool code makes is still checked (instrumenting the tests as well
 # doubled the sanitizer build, about 9 min on 2 cores).
 add_compile_options(-O1)
-# Test programs of one file each are plain builds. unit_tests and
-# can_unit_tests are unity builds (8 files each): every file of theirs keeps its
-# helpers (kW, Segment, ...) in its own namespace, seamhead::test_<file>.
+# Test programs are plain builds but unit_tests and can_unit_tests, which are
+# unity builds (8 files each): every file of theirs keeps its helpers (kW,
+# Segment, ...) in its own namespace, seamhead[::comms]::test_<file>.
 set(CMAKE_UNITY_BUILD OFF)
 if(SEAMHEAD_SANITIZE)
   get_property(seamhead_test_opts DIRECTORY PROPERTY COMPILE_OPTIONS)

@@ -99,7 +99,7 @@ Status WriteRejectionImage(const std::string& path, ImageView<const std::uint8_t
   for (int y = 0; y < reasons.height; ++y)
     for (int x = 0; x < reasons.width; ++x) {
       const int why = reasons.row(y)[x];
-      cv::Vec3b c = kColour[why < kRejectionCount ? why : 0];
+      cv::Vec3b c = why < kRejectionCount ? kColour[why] : cv::Vec3b(0, 0, 128);  // unknown code: dark red
       if (why == 0 && !IsValidDisparity(disparity.row(y)[x])) c = cv::Vec3b(255, 0, 255);  // speckle filter
       img.at<cv::Vec3b>(y, x) = c;
     }

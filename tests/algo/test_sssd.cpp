@@ -109,6 +109,11 @@ void CheckReasons(const MatchRun& r) {
     EXPECT_EQ(weak, st.weak_rejected);
   else
     EXPECT_LE(weak, st.weak_rejected);
+  // The fill measures rejected pixels again: the counts fall short of the stats by at most what it filled.
+  int short_by = st.weak_rejected - weak;
+  for (const auto& [reason, stat] : counted)
+    if (reason != Rejection::kUnlit && reason != Rejection::kSaturated) short_by += stat - r.Count(reason);
+  EXPECT_LE(short_by, st.filled);
 }
 
 MatchRun Match(Sequence& s, SssdConfig c) {
@@ -363,13 +368,17 @@ MatchRun MatchWith(Sequence& s, SssdConfig c, int bands, Executor* ex) {
   if (!r.status.ok()) return r;
   EXPECT_EQ(m.kernel() == SssdKernel::kAuto, false);
   r.status = m.Match(s.lv, s.rv, {r.disp.data(), kW, kH, kW}, &r.stats, ex);
+  const ImageView<const std::uint8_t> why = m.reasons();
+  for (int y = 0; y < kH; ++y) std::copy(why.row(y), why.row(y) + kW, r.why.begin() + y * kW);
+  if (r.status.ok()) CheckReasons(r);
   return r;
 }
 
 bool SameBits(const MatchRun& a, const MatchRun& b, int* differing) {
   *differing = 0;
   for (std::size_t i = 0; i < a.disp.size(); ++i) *differing += std::memcmp(&a.disp[i], &b.disp[i], 4) != 0;
-  return *differing == 0 && a.stats.valid == b.stats.valid && a.stats.lr_rejected == b.stats.lr_rejected;
+  return *differing == 0 && a.why == b.why && a.stats.valid == b.stats.valid &&
+         a.stats.lr_rejected == b.stats.lr_rejected;
 }
 
 // A highlight: frame 2 clipped in a 30 x 30 px block of the left image at

@@ -11,7 +11,7 @@
 
 #include "comms/modbus_adu.h"
 
-namespace seamhead::comms {
+namespace seamhead::comms::test_modbus_adu {
 namespace {
 
 using Bytes = std::vector<std::uint8_t>;
@@ -379,4 +379,4 @@ TEST_F(ModbusAduServer, OtherUnitIdsAreIgnored) {
 }
 
 }  // namespace
-}  // namespace seamhead::comms
+}  // namespace seamhead::comms::test_modbus_adu

@@ -94,15 +94,20 @@ int main(int argc, char** argv) {
     const auto& surf = run->truth.surfaces();
     // Per surface: why seamhead has no disparity where the oracle has one
     // (Rejection codes; "speckle": the matcher measured it, the filter removed it).
-    std::vector<std::array<int, kRejectionCount + 1>> lost(surf.size());
+    // With each count, how far off the oracle's points there are (the fraction more than 1 mm off).
+    std::vector<std::array<int, kRejectionCount + 1>> lost(surf.size()), lost_bad(surf.size());
     for (auto& l : lost) l.fill(0);
+    for (auto& l : lost_bad) l.fill(0);
+    const Image<float> oracle_err = tools::SurfaceErrorMap(run->truth, run->oracle.view());
     for (int y = 0; y < run->ours.view().height; ++y)
       for (int x = 0; x < run->ours.view().width; ++x) {
         const int k = run->truth.SurfaceAt(x, y);
         if (k < 0 || IsValidDisparity(run->ours.view().at(x, y)) || !IsValidDisparity(run->oracle.view().at(x, y)))
           continue;
         const int why = run->rejections.view().at(x, y);
-        ++lost[k][why == 0 ? kRejectionCount : std::min(why, kRejectionCount - 1)];
+        const int i = why == 0 ? kRejectionCount : std::min(why, kRejectionCount - 1);
+        ++lost[k][i];
+        lost_bad[k][i] += !(std::abs(oracle_err.view().at(x, y)) <= 1.0f);
       }
     for (std::size_t k = 0; k < surf.size(); ++k) {
       if (surf[k].lit_pixels < min_pixels) continue;
@@ -119,9 +124,10 @@ int main(int argc, char** argv) {
                    surf[k].name.c_str(), o.mean_abs_mm, o.p95_mm, o.max_abs_mm, r.mean_abs_mm, r.p95_mm, r.max_abs_mm);
       static constexpr const char* kWhy[kRejectionCount + 1] = {
           "", "unlit", "saturated", "no-window", "range-edge", "weak", "lr", "flagged", "centre", "step", "noisy", "speckle"};
-      std::fprintf(stderr, "  %s: oracle-only pixels:", surf[k].name.c_str());
+      std::fprintf(stderr, "  %s: pixels only the oracle keeps, why seamhead does not (oracle there >1 mm off):", surf[k].name.c_str());
       for (int i = 1; i <= kRejectionCount; ++i)
-        if (lost[k][i] > 0) std::fprintf(stderr, " %s %d", kWhy[i], lost[k][i]);
+        if (lost[k][i] > 0)
+          std::fprintf(stderr, " %s %d (%.0f%% >1 mm)", kWhy[i], lost[k][i], 100.0 * lost_bad[k][i] / lost[k][i]);
       std::fprintf(stderr, "\n");
       std::fflush(stdout);
     }

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <nlohmann/json.hpp>
@@ -75,31 +76,46 @@ void ExpectOneLineError(const CliRun& r, const std::string& must_name) {
 }
 
 // ctest runs every test in a process of its own; the PlateScan tests share one
-// scan of the plate (scan/ and capture/), made by the first process under a
-// lock and reused by the others. The shared directory is named for the
-// seamhead binary and the configuration files it reads, so a rebuilt binary or
-// an edited config scans again. Each process writes its own outputs elsewhere.
+// scan of the plate (scan/ and capture/, read-only to them), made by the first
+// process under a lock and reused by the others. The shared directory is named
+// for the scan command, the seamhead binary and the configuration files it
+// reads, so a rebuilt binary or an edited config scans again; only a scan that
+// succeeded is reused, and the build's older shared scans are deleted. Each process writes
+// its own outputs in its own directory.
 CliRun SharedPlateScan(const std::string& own_dir) {
-  std::uintmax_t key = 0;
+  const std::string prefix = "seamhead_e2e_plate_";
+  const std::string args = "scan --sim " + kSrc + "/config/scenes/plate.yaml";
+  std::uintmax_t key = std::hash<std::string>{}(args);
   for (const std::string& f : {kBin, kSrc + "/config/scenes/plate.yaml", kSrc + "/config/scan.yaml",
                                kSrc + "/config/rig.yaml"})
     key = key * 1000003u + fs::file_size(f) +
           static_cast<std::uintmax_t>(fs::last_write_time(f).time_since_epoch().count());
-  const std::string shared = (fs::temp_directory_path() / ("seamhead_e2e_plate_" + std::to_string(key))).string();
-  const int lock = ::open((shared + ".lock").c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
-  if (lock >= 0) ::flock(lock, LOCK_EX);
+  const fs::path tmp = fs::path(kBin).parent_path().parent_path() / "e2e-shared";  // in the build tree
+  fs::create_directories(tmp);
+  const std::string name = prefix + std::to_string(key), shared = (tmp / name).string();
   CliRun r;
-  if (std::ifstream done(shared + "/cli.rc"); done >> r.exit_code) {
+  const int lock = ::open((tmp / (prefix + "lock")).c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+  if (lock < 0 || ::flock(lock, LOCK_EX) != 0) {
+    r.err = "cannot lock " + (tmp / (prefix + "lock")).string() + " for the shared plate scan";
+    if (lock >= 0) ::close(lock);
+    return r;
+  }
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(tmp, ec)) {  // shared scans of older binaries or configs
+    const std::string n = e.path().filename().string();
+    if (n.rfind(prefix, 0) == 0 && n != name && n != prefix + "lock") fs::remove_all(e.path(), ec);
+  }
+  if (std::ifstream done(shared + "/cli.rc"); done >> r.exit_code && r.exit_code == 0 &&
+                                              fs::exists(shared + "/scan/result.json")) {
     r.err = Slurp(shared + "/cli.err");
   } else {
-    fs::remove_all(shared);
+    fs::remove_all(shared, ec);
     fs::create_directories(shared);
-    r = Cli("scan --sim " + kSrc + "/config/scenes/plate.yaml --out " + shared + "/scan --save-capture " + shared +
-            "/capture");
+    r = Cli(args + " --out " + shared + "/scan --save-capture " + shared + "/capture");
     std::ofstream(shared + "/cli.err") << r.err;
     std::ofstream(shared + "/cli.rc") << r.exit_code;  // last: the scan is complete
   }
-  if (lock >= 0) ::close(lock);
+  ::close(lock);
   fs::create_directory_symlink(shared + "/scan", own_dir + "/scan");
   fs::create_directory_symlink(shared + "/capture", own_dir + "/capture");
   return r;
