@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -17,14 +18,31 @@ struct Tally {
   std::vector<std::atomic<int>> hits;
   std::mutex mu;
   std::set<std::thread::id> threads;
+  bool wait_for_company = false;  // the first task waits (up to 5 s) until another thread runs one
+  std::atomic<bool> waited{false};
   explicit Tally(int n) : hits(n) {}
+  std::size_t Threads() {
+    std::lock_guard<std::mutex> lock(mu);
+    return threads.size();
+  }
   static void Task(void* self, int i) {
     Tally* t = static_cast<Tally*>(self);
     t->hits[i].fetch_add(1);
     volatile double x = 0;
-    for (int k = 0; k < 20000; ++k) x = x + k;  // enough work that several threads take part
-    std::lock_guard<std::mutex> lock(t->mu);
-    t->threads.insert(std::this_thread::get_id());
+    for (int k = 0; k < 20000; ++k) x = x + k;
+    {
+      std::lock_guard<std::mutex> lock(t->mu);
+      t->threads.insert(std::this_thread::get_id());
+    }
+    // Whether the work spreads must not depend on the scheduler's timing (the
+    // CI host runs another test on the other core): the first task holds its
+    // thread until a second one has taken a task. A pool that runs everything
+    // on one thread makes it wait the full 5 s and the test fail.
+    if (t->wait_for_company && !t->waited.exchange(true)) {
+      const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+      while (t->Threads() < 2 && std::chrono::steady_clock::now() < until)
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
   }
 };
 
@@ -38,7 +56,9 @@ TEST(ThreadPool, EveryIndexRunsExactlyOnceAcrossThreads) {
     for (int i = 0; i < n; ++i) ASSERT_EQ(t.hits[i].load(), 1) << "run " << run << " index " << i;
   }
   Tally big(64);
+  big.wait_for_company = true;
   pool.Run(64, Tally::Task, &big);
+  for (int i = 0; i < 64; ++i) ASSERT_EQ(big.hits[i].load(), 1) << "index " << i;
   EXPECT_GE(big.threads.size(), 2u) << "the work did not spread over the workers";
 }
 
