@@ -75,6 +75,17 @@ void ExpectOneLineError(const CliRun& r, const std::string& must_name) {
   EXPECT_TRUE(Contains(error_line, must_name)) << "expected '" << must_name << "' in: " << error_line;
 }
 
+TEST(Cli, HelpAfterACommandPrintsTheUsageAndSucceeds) {
+  for (const char* args : {"--help", "scan --help", "replay -h", "calibrate --board 9x6 --help"}) {
+    const CliRun r = Cli(args);
+    EXPECT_EQ(r.exit_code, 0) << args << ": " << r.err;
+    EXPECT_EQ(r.err, "") << args;
+  }
+  const CliRun bad = Cli("scan --hepl");
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_TRUE(Contains(bad.err, "unknown argument '--hepl'")) << bad.err;
+}
+
 // ctest runs every test in a process of its own; the PlateScan tests share one
 // scan of the plate (scan/ and capture/, read-only to them), made by the first
 // process under a lock and reused by the others. The shared directory is named

@@ -31,6 +31,10 @@ int main(int argc, char** argv) {
   }
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {  // `seamhead scan --help` as well as `seamhead --help`
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
     auto value = [&](std::string* dst) {
       if (i + 1 >= argc) return false;
       *dst = argv[++i];
