@@ -189,6 +189,34 @@ void BoxSum(const std::int32_t* in, std::int32_t* tmp, std::int32_t* out, int w,
 
 }  // namespace
 
+const char* RejectionName(Rejection reason) {
+  switch (reason) {
+    case Rejection::kNone:
+      return "none";
+    case Rejection::kUnlit:
+      return "unlit";
+    case Rejection::kSaturated:
+      return "saturated";
+    case Rejection::kNoWindow:
+      return "no-window";
+    case Rejection::kRangeEdge:
+      return "range-edge";
+    case Rejection::kWeak:
+      return "weak";
+    case Rejection::kLeftRight:
+      return "lr";
+    case Rejection::kFlagged:
+      return "flagged";
+    case Rejection::kCentre:
+      return "centre";
+    case Rejection::kStep:
+      return "step";
+    case Rejection::kNoisy:
+      return "noisy";
+  }
+  return "unknown";
+}
+
 const char* SssdKernelName(SssdKernel k) {
   switch (k) {
     case SssdKernel::kAuto:
@@ -249,6 +277,10 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
                          c.max_clipped_fraction);
   if (c.max_flagged_near < 0)
     return Status::Error(Code::kOutOfRange, "matcher.max_flagged_near = %d, must be >= 0", c.max_flagged_near);
+  if (c.plane_window_radius != 0 &&
+      (c.plane_window_radius <= c.window_radius || c.plane_window_radius > limits::kMaxWindowRadius))
+    return Status::Error(Code::kOutOfRange, "matcher.plane_window_radius = %d, must be 0 (off) or %d..%d",
+                         c.plane_window_radius, c.window_radius + 1, limits::kMaxWindowRadius);
   if (bands < 1 || bands > 64)
     return Status::Error(Code::kOutOfRange, "matcher: %d bands, must be 1..64", bands);
   config_ = c;
@@ -792,15 +824,27 @@ float SssdMatcher::DisparitySigma(const GnSums& g, double scale) {
   return static_cast<float>(std::sqrt(scale * s2 / g.gg));
 }
 
-void SssdMatcher::GradientSums(int x, int y, int d, GnSums* out) const {
-  const int w = width_, h = height_, r = config_.window_radius, fp = 2 * pairs_, n = frames_;
+void SssdMatcher::GradientSums(int x, int y, int d, GnSums* out, int radius) const {
+  const int w = width_, h = height_, r = radius < 0 ? config_.window_radius : radius, fp = 2 * pairs_, n = frames_;
   float rg = 0, gg = 0, rr = 0;
   int count = 0;
   const int xr = x - d;
-  if (x - r - 1 >= 0 && x + r + 1 < w && xr - r - 1 >= 0 && xr + r + 1 < w &&
-      near_flagged_[0][static_cast<std::size_t>(y) * w + x] == 0 &&
-      near_flagged_[1][static_cast<std::size_t>(y) * w + xr] == 0 &&
-      near_clip_[0][static_cast<std::size_t>(y) * w + x] == 0 && near_clip_[1][static_cast<std::size_t>(y) * w + xr] == 0) {
+  bool clean = x - r - 1 >= 0 && x + r + 1 < w && xr - r - 1 >= 0 && xr + r + 1 < w;
+  if (clean && r == config_.window_radius) {
+    const std::size_t i = static_cast<std::size_t>(y) * w;
+    clean = near_flagged_[0][i + x] == 0 && near_flagged_[1][i + xr] == 0 && near_clip_[0][i + x] == 0 &&
+            near_clip_[1][i + xr] == 0;
+  } else if (clean) {  // a larger window (plane_window_radius): its rows, one column more each side
+    for (int yy = y - r; yy <= y + r && clean; ++yy) {
+      const std::size_t i = static_cast<std::size_t>(yy) * w;
+      const std::uint8_t *fl = flag_[0].get() + i, *fr = flag_[1].get() + i;
+      const std::uint32_t *cl = clip_[0].get() + i, *cr = clip_[1].get() + i;
+      std::uint32_t any = 0;
+      for (int k = -r - 1; k <= r + 1; ++k) any |= fl[x + k] | fr[xr + k] | cl[x + k] | cr[xr + k];
+      clean = any == 0;
+    }
+  }
+  if (clean) {
     // No flagged pixel near either window: whole window rows at once.
     float acc[24] = {};
     for (int yy = y - r; yy <= y + r; ++yy) {
@@ -981,8 +1025,8 @@ bool SssdMatcher::LocalSlope(int x, int y, float dc, float* sx_out, float* sy_ou
 }
 
 bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, float* window_corr,
-                                float* sigma) const {
-  const int w = width_, h = height_, r = config_.window_radius, fp = 2 * pairs_, n = frames_;
+                                float* sigma, int radius, int iterations) const {
+  const int w = width_, h = height_, r = radius < 0 ? config_.window_radius : radius, fp = 2 * pairs_, n = frames_;
   const std::uint8_t* flags_l = flag_[0].get();
   const std::uint8_t* flags_r = flag_[1].get();
   const std::uint32_t* clip_l = clip_[0].get();
@@ -996,7 +1040,7 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
   if (!(std::abs(sx) <= 0.75f && std::abs(sy) <= 1.5f)) return false;
   const float lscale = 0.5f / (1.0f - sx);
   float d = *d_io;
-  for (int iter = 0; iter < 3; ++iter) {
+  for (int iter = 0; iter < iterations; ++iter) {
     // Per-frame partial sums: the loop over frames vectorizes.
     float rgt[limits::kMaxPatternFrames + 1] = {}, ggt[limits::kMaxPatternFrames + 1] = {};
     float rrt[limits::kMaxPatternFrames + 1] = {}, et[limits::kMaxPatternFrames + 1] = {};
@@ -1088,6 +1132,109 @@ bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, f
   }
   *d_io = d;
   return true;
+}
+
+void SssdMatcher::PlaneWindowTask(void* self, int band) {
+  auto* m = static_cast<SssdMatcher*>(self);
+  m->PlaneWindowBand(m->bands_[band]);
+}
+
+void SssdMatcher::PlaneWindowBand(Band& band) {
+  const int w = width_, h = height_, R = config_.plane_window_radius;
+  // Every pixel of the larger window within this of the pixel's local plane:
+  // one smooth surface, no depth edge, no outlier (the first pass's noise is
+  // about 0.06 px).
+  constexpr float kOnPlanePx = 0.5f;
+  // The slanted window starts from its 5x5 solution; one Gauss-Newton step
+  // is not enough on the synthetic 0.2 and 0.82 px/px planes (0.021 -> 0.025
+  // px RMS): up to three, as in the first pass.
+  constexpr int kSlantedSteps = 3;
+  const float* p = pass1_.get();  // the map before this pass; it writes out_ only
+  const float min_slope = static_cast<float>(config_.slant_min_slope);
+  const float m2 = static_cast<float>(R * (R + 1)) / 3.0f;  // the mean of u^2 over -R..R
+  float q_norm = 0;                                         // sum over the window of (u^2 - m2)^2
+  for (int v = -R; v <= R; ++v)
+    for (int u = -R; u <= R; ++u)
+      q_norm += (static_cast<float>(u * u) - m2) * (static_cast<float>(u * u) - m2);
+  constexpr int G = 3;  // the curvature grid's step, px
+  int refined = 0;
+  for (int y = std::max(band.y0, R); y < std::min(band.y1, h - R); ++y) {
+    float* out = out_.row(y);
+    for (int x = R + 2; x < w - R - 2; ++x) {
+      const float d0 = p[static_cast<std::size_t>(y) * w + x];
+      if (!IsValidDisparity(d0)) continue;
+      // The window's plane from the differences across it, edge to edge in
+      // every row and column (their noise is about 0.01 px/px at R = 4);
+      // LocalSlope refines it only where the window is slanted.
+      const float* c = p + static_cast<std::size_t>(y) * w + x;
+      const std::ptrdiff_t wr = w;
+      float sx = 0, sy = 0;
+      bool on_plane = true;
+      for (int k = -R; k <= R && on_plane; ++k) {
+        const float a = c[k * wr - R], b = c[k * wr + R], e = c[k - R * wr], f = c[k + R * wr];
+        on_plane = IsValidDisparity(a) && IsValidDisparity(b) && IsValidDisparity(e) && IsValidDisparity(f);
+        sx += b - a;
+        sy += f - e;
+      }
+      if (!on_plane) continue;
+      sx /= static_cast<float>(2 * R * (2 * R + 1));
+      sy /= static_cast<float>(2 * R * (2 * R + 1));
+      for (int v = -R; v <= R && on_plane; ++v) {
+        const float* row = c + v * wr;
+        for (int u = -R; u <= R && on_plane; ++u)
+          on_plane = IsValidDisparity(row[u]) && std::abs(row[u] - (d0 + sx * u + sy * v)) <= kOnPlanePx;
+      }
+      if (!on_plane) continue;
+      // The surface's curvature, d = ... + a u^2 + b v^2, by least squares on
+      // a grid of every third pixel over three times the window (the terms
+      // separate on a full square grid): the first pass's noise is correlated
+      // over its 5x5 windows, so the window's own pixels estimate it poorly
+      // (every pixel of the 9x9: the plate 0.044 -> 0.059 mm RMS; every third
+      // of 25x25: 0.045 mm). Where that grid leaves the surface (within about
+      // 3R px of an edge), no correction.
+      float qu = 0, qv = 0;
+      bool curved_ok = !(y < G * R || y >= h - G * R || x < G * R || x >= w - G * R);
+      for (int v = -R; v <= R && on_plane && curved_ok; ++v) {
+        const float* row = c + G * v * wr;
+        for (int u = -R; u <= R && curved_ok; ++u) {
+          const float q = row[G * u];
+          curved_ok = IsValidDisparity(q) && std::abs(q - (d0 + G * (sx * u + sy * v))) <= G * G * kOnPlanePx;
+          qu += (static_cast<float>(u * u) - m2) * q;
+          qv += (static_cast<float>(v * v) - m2) * q;
+        }
+      }
+      // One shift (or one plane) over a curved window measures the window's
+      // mean disparity, which lies off the centre's by the mean of the
+      // quadratic terms, m2 (a + b): 3.3x the 5x5 window's at R = 4 (the
+      // saddle's branch pipe: mean -0.008 -> -0.023 mm uncorrected, -0.010 mm
+      // corrected). Subtracted.
+      const float curvature_bias = curved_ok ? m2 * (qu + qv) / (G * G * q_norm) : 0.0f;  // a, b per px^2
+      float d = d0;
+      if (std::max(std::abs(sx), std::abs(sy)) >= min_slope) {
+        // Slanted: the slanted window, as the first pass measured it, larger.
+        float sigma;
+        if (!LocalSlope(x, y, d0, &sx, &sy) ||
+            !RefineSlanted(x, y, sx, sy, &d, nullptr, &sigma, R, kSlantedSteps))
+          continue;
+      } else {
+        // The one-shift symmetric step of RefineSymmetric over the larger window.
+        const int base = static_cast<int>(std::lround(d0));
+        GnSums g;
+        GradientSums(x, y, base, &g, R);
+        if (!(g.gg > 0)) continue;
+        const double delta = -4.0 * g.rg / g.gg;
+        if (std::abs(delta) > 0.75) continue;
+        d = static_cast<float>(base + delta);
+      }
+      d -= curvature_bias;
+      // A larger window of the same surface moves a measurement by its noise,
+      // not by half a pixel: anything more keeps the first value.
+      if (std::abs(d - d0) > 0.5f) continue;
+      out[x] = d;
+      ++refined;
+    }
+  }
+  band.stats.plane_window = refined;
 }
 
 void SssdMatcher::FillTask(void* self, int band) {
@@ -1372,6 +1519,13 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
       std::memcpy(pass1_.get() + static_cast<std::size_t>(y) * width_, disparity.row(y), sizeof(float) * width_);
     ex.Run(band_count_, FillTask, this);
   }
+  for (int b = 0; b < band_count_; ++b) bands_[b].stats.plane_window = 0;
+  if (pass1_ && config_.plane_window_radius > 0) {
+    // Last: every measurement, filled ones too, may be measured again; none is added or removed.
+    for (int y = 0; y < height_; ++y)
+      std::memcpy(pass1_.get() + static_cast<std::size_t>(y) * width_, disparity.row(y), sizeof(float) * width_);
+    ex.Run(band_count_, PlaneWindowTask, this);
+  }
   total.unlit = prep_stats_[0].unlit;
   total.partly_clipped = prep_stats_[0].partly_clipped;
   total.saturated = prep_stats_[0].saturated;
@@ -1384,6 +1538,7 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
     total.flagged_rejected += s.flagged_rejected;
     total.slanted += s.slanted;
     total.filled += s.filled;
+    total.plane_window += s.plane_window;
   }
   total.valid -= total.step_rejected + total.noisy_rejected;  // both come after the bands, on valid pixels
   total.valid += total.filled;

@@ -116,6 +116,20 @@ struct SssdConfig {
   // (linear interpolation), Gauss-Newton on the disparity with the slope held
   // (0: off).
   double slant_min_slope = 0.1;
+  // With slant_min_slope on: last, every valid pixel whose whole
+  // (2R+1)^2 neighbourhood, R = this, is valid and within 0.5 px of its local
+  // plane (one smooth surface: no depth edge, no outlier) is measured again
+  // with a window of that size, by the same step as before (the symmetric
+  // one-shift step, or the slanted window where the slope reaches
+  // slant_min_slope). About 3x the samples at R = 4, so less noise where nothing
+  // in the window speaks against it: the plate at 600 mm 0.059 -> 0.045 mm
+  // RMS. On a curved surface one shift measures the window's mean disparity,
+  // off the centre's by the mean of the curvature terms (3.3x the 5x5
+  // window's at R = 4); that is estimated from the first pass over 3x the
+  // window and subtracted. A move of more than half a pixel keeps the first
+  // value. Adds or removes no point. 0: off; else window_radius < R <=
+  // limits::kMaxWindowRadius.
+  int plane_window_radius = 4;
   // With slant_min_slope on: pixels left without a disparity but lit, next
   // to valid ones (within window_radius + 1 px: the image border, the bands
   // along depth edges and around highlights), are tried once more. Each
@@ -145,6 +159,7 @@ struct MatchStats {
   int slanted = 0;        // valid pixels solved again with a slanted window (slant_min_slope), of them
                           // some the one-shift refinement had rejected (no longer counted as weak)
   int filled = 0;         // rejected pixels measured from a neighbour's plane (fill_min_centre_correlation)
+  int plane_window = 0;   // valid pixels measured again with the larger window (plane_window_radius)
   int noisy_rejected = 0;  // estimated standard deviation above max_disparity_sigma_px
 };
 
@@ -165,6 +180,9 @@ enum class Rejection : std::uint8_t {
   kNoisy = 10,       // estimated deviation above max_disparity_sigma_px
 };
 inline constexpr int kRejectionCount = 11;
+// Short name of a reason ("none", "unlit", ..., "noisy"), as accuracy_table
+// and docs/result.md write it; "unknown" for any other value.
+const char* RejectionName(Rejection reason);
 
 class SssdMatcher {
  public:
@@ -204,7 +222,8 @@ class SssdMatcher {
   // Gauss-Newton on the disparity of left pixel (x, y) with the window slanted
   // by (sx, sy) px per px, starting from d; false when it finds no gradient.
   // window_corr (may be null): 1 - C / (E_L + E_R) of the window at the last step.
-  bool RefineSlanted(int x, int y, float sx, float sy, float* d, float* window_corr, float* sigma) const;
+  bool RefineSlanted(int x, int y, float sx, float sy, float* d, float* window_corr, float* sigma, int radius = -1,
+                     int iterations = 3) const;
   static void FillTask(void* self, int band);
   // Tries the rejected lit pixels of a band's rows (and of the border rows
   // for the first and last band) from their neighbours (fill_min_centre_correlation).
@@ -227,7 +246,9 @@ class SssdMatcher {
     double rg = 0, gg = 0, rr = 0;  // sum(res g), sum(g g), sum(res res)
     int n = 0;                      // samples
   };
-  void GradientSums(int x, int y, int d, GnSums* sums) const;
+  void GradientSums(int x, int y, int d, GnSums* sums, int radius = -1) const;
+  void PlaneWindowBand(Band& band);
+  static void PlaneWindowTask(void* self, int band);
   static float DisparitySigma(const GnSums& g, double scale);
 
   using UpdateKernel = void (*)(const std::int16_t*, const std::int16_t* const*, const std::int16_t*,

@@ -23,6 +23,7 @@ matcher:
   max_window_step_px: 2.0       # neighbours this far apart mark a depth edge; windows holding one are rejected
   max_flagged_near: 5           # unlit/saturated pixels both windows may hold (their zeros bias the cost)
   slant_min_slope: 0.1          # px/px: steeper pixels are solved again with a slanted window
+  plane_window_radius: 4        # 9x9 px: pixels whose whole 9x9 neighbourhood lies on their plane are measured again with it
   fill_min_centre_correlation: 0.9  # rejected pixels beside valid ones, measured from the neighbour's plane
   max_disparity_sigma_px: 0.09  # estimated deviation above this: too noisy to be a measurement, invalid
 working_range_mm: [520, 700]  # depth along the rectified left optical axis

@@ -64,6 +64,7 @@ Json ResultJson(const ResultInputs& in, const std::string& source) {
                 {"flagged_rejected", r.match.flagged_rejected},
                 {"slanted", r.match.slanted},
                 {"filled", r.match.filled},
+                {"plane_window", r.match.plane_window},
                 {"noisy_rejected", r.match.noisy_rejected},
                 {"speckle_removed", r.speckle_removed}};
   j["mesh"] = {{"vertices", r.mesh_vertices}, {"faces", r.mesh_faces}};

@@ -6,6 +6,8 @@
 #include <functional>
 #include <cstring>
 #include <random>
+#include <set>
+#include <string>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -116,17 +118,21 @@ void CheckReasons(const MatchRun& r) {
   EXPECT_LE(short_by, st.filled);
 }
 
-MatchRun Match(Sequence& s, SssdConfig c) {
+// One match in `bands` bands on `ex` (nullptr: serially), its reasons copied and checked.
+MatchRun MatchWith(Sequence& s, SssdConfig c, int bands, Executor* ex) {
   SssdMatcher m;
   MatchRun r;
-  r.status = m.Configure(kW, kH, s.n, c);
+  r.status = m.Configure(kW, kH, s.n, c, bands);
   if (!r.status.ok()) return r;
-  r.status = m.Match(s.lv, s.rv, {r.disp.data(), kW, kH, kW}, &r.stats);
+  EXPECT_EQ(m.kernel() == SssdKernel::kAuto, false);
+  r.status = m.Match(s.lv, s.rv, {r.disp.data(), kW, kH, kW}, &r.stats, ex);
   const ImageView<const std::uint8_t> why = m.reasons();
   for (int y = 0; y < kH; ++y) std::copy(why.row(y), why.row(y) + kW, r.why.begin() + y * kW);
   if (r.status.ok()) CheckReasons(r);
   return r;
 }
+
+MatchRun Match(Sequence& s, SssdConfig c) { return MatchWith(s, c, 1, nullptr); }
 
 // Fraction of interior pixels valid, and the largest |error| among them.
 void Check(const MatchRun& r, double truth, double* valid, double* max_err, double* rms) {
@@ -162,6 +168,18 @@ void RegionStats(const MatchRun& r, int x0, int x1, int y0, int y1, const std::f
     }
   *valid = static_cast<double>(ok) / n;
   *rms = std::sqrt(s2 / std::max(ok, 1));
+}
+
+TEST(Sssd, EveryRejectionHasItsOwnName) {
+  std::set<std::string> names;
+  for (int i = 0; i < kRejectionCount; ++i) {
+    const std::string name = RejectionName(static_cast<Rejection>(i));
+    EXPECT_NE(name, "unknown") << "code " << i;
+    EXPECT_TRUE(names.insert(name).second) << "code " << i << " shares the name " << name;
+  }
+  EXPECT_STREQ(RejectionName(Rejection::kNone), "none");
+  EXPECT_STREQ(RejectionName(Rejection::kLeftRight), "lr");
+  EXPECT_STREQ(RejectionName(static_cast<Rejection>(kRejectionCount)), "unknown");
 }
 
 TEST(Sssd, RecoversSubpixelDisparityOfRandomTexture) {
@@ -360,19 +378,6 @@ struct TwoThreads final : Executor {
   }
   int concurrency() const override { return 2; }
 };
-
-MatchRun MatchWith(Sequence& s, SssdConfig c, int bands, Executor* ex) {
-  SssdMatcher m;
-  MatchRun r;
-  r.status = m.Configure(kW, kH, s.n, c, bands);
-  if (!r.status.ok()) return r;
-  EXPECT_EQ(m.kernel() == SssdKernel::kAuto, false);
-  r.status = m.Match(s.lv, s.rv, {r.disp.data(), kW, kH, kW}, &r.stats, ex);
-  const ImageView<const std::uint8_t> why = m.reasons();
-  for (int y = 0; y < kH; ++y) std::copy(why.row(y), why.row(y) + kW, r.why.begin() + y * kW);
-  if (r.status.ok()) CheckReasons(r);
-  return r;
-}
 
 bool SameBits(const MatchRun& a, const MatchRun& b, int* differing) {
   *differing = 0;
@@ -655,6 +660,162 @@ TEST(Sssd, SlantedWindowLeavesFrontoParallelSurfacesAlone) {
   Check(r, 25.3, &valid, &worst, &rms);
   EXPECT_GT(valid, 0.95);
   EXPECT_LT(rms, 0.08);
+}
+
+TEST(Sssd, PlaneWindowLowersTheNoiseOfSmoothSurfacesAndStopsAtDepthSteps) {
+  // Background at 6.3 px left of x = 160, a foreground face at 14.7 px right
+  // of it (a depth step), saw-tooth frames with 3 DN of noise.
+  const double d_bg = 6.3, d_fg = 14.7;
+  const int step_x = 160;
+  const double periods[5] = {11.6, 23.2, 46.4, 92.8, 185.6};
+  auto f = [&](int t, double x) {
+    const double p = periods[t / 2], fall = 1.5 / p;
+    const double ph = x / p + 0.37 * t, u = ph - std::floor(ph);
+    const double saw = u < 1 - fall ? u / (1 - fall) : (1 - u) / fall;
+    return 40 + 170 * (t % 2 == 0 ? saw : 1 - saw);
+  };
+  Sequence seq(10);
+  std::mt19937 rng(17);
+  std::normal_distribution<double> noise(0, 3.0);
+  constexpr int kSub = 16;
+  for (int t = 0; t < 10; ++t)
+    for (int y = 0; y < kH; ++y)
+      for (int x = 0; x < kW; ++x) {
+        double l = 0, r = 0;
+        for (int k = 0; k < kSub; ++k) {
+          const double o = (k + 0.5) / kSub - 0.5, xr = x + o;
+          l += f(t, xr);
+          r += f(t, xr + (xr + d_fg >= step_x ? d_fg : d_bg));  // the foreground hides what lies behind it
+        }
+        seq.left[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(l / kSub + noise(rng)), 0L, 255L));
+        seq.right[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(r / kSub + noise(rng)), 0L, 255L));
+      }
+  seq.Views();
+  MatchRun run[2];
+  for (int on = 0; on < 2; ++on) {
+    SssdConfig c;
+    c.min_disparity = 0;
+    c.num_disparities = 40;
+    c.plane_window_radius = on ? 4 : 0;
+    run[on] = Match(seq, c);
+    ASSERT_TRUE(run[on].status.ok()) << run[on].status.message();
+  }
+  EXPECT_EQ(run[0].stats.plane_window, 0);
+  EXPECT_EQ(run[0].why, run[1].why) << "the larger window adds or removes no point";
+  // Truth and noise per interior column: the frames are the same in every
+  // row, so the saw-tooth's own subpixel error is too; the spread across the
+  // rows of a column is the noise.
+  double se[2] = {}, spread[2] = {}, n = 0, m = 0;
+  int near_step = 0, moved_near_step = 0;
+  for (int x = 16; x < kW - 16; ++x) {
+    const bool near = std::abs(x - step_x) <= 4;  // the 9x9 window holds both sides
+    const bool interior = std::abs(x - step_x) >= 24;  // beyond the occluded band and both windows' reach
+    double sum[2] = {}, sum2[2] = {};
+    int count = 0;
+    for (int y = 8; y < kH - 8; ++y) {
+      const std::size_t i = static_cast<std::size_t>(y) * kW + x;
+      if (!IsValidDisparity(run[0].disp[i])) continue;
+      if (near) {
+        ++near_step;
+        moved_near_step += std::memcmp(&run[0].disp[i], &run[1].disp[i], sizeof(float)) != 0;
+      }
+      if (!interior) continue;
+      const double truth = x < step_x ? d_bg : d_fg;
+      ++count;
+      for (int on = 0; on < 2; ++on) {
+        const double e = run[on].disp[i] - truth;
+        se[on] += e * e;
+        sum[on] += e;
+        sum2[on] += e * e;
+      }
+    }
+    if (count < 2) continue;
+    for (int on = 0; on < 2; ++on) spread[on] += sum2[on] - sum[on] * sum[on] / count;
+    n += count;
+    m += count - 1;
+  }
+  ASSERT_GT(m, 0);
+  const double rms_off = std::sqrt(se[0] / n), rms_on = std::sqrt(se[1] / n);
+  const double noise_off = std::sqrt(spread[0] / m), noise_on = std::sqrt(spread[1] / m);
+  std::printf("plane window: RMS %.4f px, noise %.4f px with 5x5; %.4f px, noise %.4f px with 9x9 (%.0f interior "
+              "pixels; %d measured again); %d of %d valid pixels within 4 px of the step moved\n",
+              rms_off, noise_off, rms_on, noise_on, n, run[1].stats.plane_window, moved_near_step, near_step);
+  EXPECT_GT(run[1].stats.plane_window, static_cast<int>(0.9 * n));
+  EXPECT_LT(noise_on, 0.7 * noise_off);
+  EXPECT_LT(rms_on, rms_off);
+  EXPECT_GT(near_step, 0);
+  EXPECT_EQ(moved_near_step, 0) << "a window across the step is not one plane";
+}
+
+TEST(Sssd, PlaneWindowSubtractsTheBiasOfCurvedSurfaces) {
+  // A surface curved across the rows, d(x) = 10 + a (x - 160)^2 (a pipe seen
+  // side on), slopes up to 0.4 px/px. One shift or one plane over a 9x9
+  // window measures its mean disparity, a m2 = 0.0133 px above the centre's
+  // (m2 = 20/3, the mean of u^2); over the 5x5 window 0.004 px.
+  const double a = 0.002, xc = 160;
+  auto truth = [&](double x) { return 10 + a * (x - xc) * (x - xc); };
+  const double periods[5] = {11.6, 23.2, 46.4, 92.8, 185.6};
+  auto f = [&](int t, double x) {
+    const double p = periods[t / 2], fall = 1.5 / p;
+    const double ph = x / p + 0.37 * t, u = ph - std::floor(ph);
+    const double saw = u < 1 - fall ? u / (1 - fall) : (1 - u) / fall;
+    return 40 + 170 * (t % 2 == 0 ? saw : 1 - saw);
+  };
+  // The left x a right x sees: x - d(x) = xr (monotonic for x < 410), by Newton.
+  auto left_of = [&](double xr) {
+    double x = xr + truth(xr);
+    for (int k = 0; k < 20; ++k) x -= (x - truth(x) - xr) / (1 - 2 * a * (x - xc));
+    return x;
+  };
+  Sequence seq(10);
+  std::mt19937 rng(23);
+  std::normal_distribution<double> noise(0, 1.0);
+  constexpr int kSub = 16;
+  for (int t = 0; t < 10; ++t)
+    for (int y = 0; y < kH; ++y)
+      for (int x = 0; x < kW; ++x) {
+        double l = 0, r = 0;
+        for (int k = 0; k < kSub; ++k) {
+          const double o = (k + 0.5) / kSub - 0.5;
+          l += f(t, x + o);
+          r += f(t, left_of(x + o));
+        }
+        seq.left[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(l / kSub + noise(rng)), 0L, 255L));
+        seq.right[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(r / kSub + noise(rng)), 0L, 255L));
+      }
+  seq.Views();
+  double mean[2] = {}, rms[2] = {};
+  int n[2] = {}, measured_again = 0;
+  for (int on = 0; on < 2; ++on) {
+    SssdConfig c;
+    c.min_disparity = 0;
+    c.num_disparities = 80;
+    c.plane_window_radius = on ? 4 : 0;
+    const MatchRun r = Match(seq, c);
+    ASSERT_TRUE(r.status.ok()) << r.status.message();
+    if (on) measured_again = r.stats.plane_window;
+    for (int y = 16; y < kH - 16; ++y)
+      for (int x = 80; x < 240; ++x) {  // slopes within 0.32 px/px
+        const float d = r.disp[static_cast<std::size_t>(y) * kW + x];
+        if (!IsValidDisparity(d)) continue;
+        const double e = d - truth(x);
+        mean[on] += e;
+        rms[on] += e * e;
+        ++n[on];
+      }
+  }
+  ASSERT_GT(n[0], 0);
+  ASSERT_EQ(n[0], n[1]);
+  for (int on = 0; on < 2; ++on) {
+    mean[on] /= n[on];
+    rms[on] = std::sqrt(rms[on] / n[on]);
+  }
+  std::printf("curved surface (%.4f px bias of a 9x9 window uncorrected): 5x5 mean %+.4f RMS %.4f px; 9x9 mean "
+              "%+.4f RMS %.4f px (%d measured again)\n",
+              a * 20.0 / 3.0, mean[0], rms[0], mean[1], rms[1], measured_again);
+  EXPECT_GT(measured_again, n[1] / 2);
+  EXPECT_LT(std::abs(mean[1]), 0.4 * a * 20.0 / 3.0) << "the curvature's bias is subtracted";
+  EXPECT_LT(rms[1], 1.05 * rms[0]);
 }
 
 }  // namespace

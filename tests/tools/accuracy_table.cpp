@@ -69,9 +69,9 @@ int main(int argc, char** argv) {
     const MatchStats& m = run->scan.match;
     std::fprintf(stderr,
                  "[accuracy] %s: seamhead match %.0f ms (valid %d, unlit %d, saturated %d, lr %d, edge %d, weak %d, "
-                 "step %d, flagged %d, speckle %d; slanted %d, filled %d, noisy %d, partly clipped %d), oracle %.0f ms\n",
+                 "step %d, flagged %d, speckle %d; slanted %d, filled %d, plane window %d, noisy %d, partly clipped %d), oracle %.0f ms\n",
                  path.c_str(), run->scan.ms.match, m.valid, m.unlit, m.saturated, m.lr_rejected, m.edge_rejected,
-                 m.weak_rejected, m.step_rejected, m.flagged_rejected, run->scan.speckle_removed, m.slanted, m.filled, m.noisy_rejected, m.partly_clipped, run->oracle_ms);
+                 m.weak_rejected, m.step_rejected, m.flagged_rejected, run->scan.speckle_removed, m.slanted, m.filled, m.plane_window, m.noisy_rejected, m.partly_clipped, run->oracle_ms);
     if (const char* dump = std::getenv("SEAMHEAD_ACCURACY_DUMP")) {  // for a closer look: raw float images
       const std::string base = std::string(dump) + "/" + Name(path);
       (void)tools::WriteFloatImage(base + "_ours.f32", run->ours.view());
@@ -122,12 +122,12 @@ int main(int argc, char** argv) {
           oc.rms_mm, rc.rms_mm, rc.rms_mm > 0 ? oc.rms_mm / rc.rms_mm : 0.0);
       std::fprintf(stderr, "  %s: ours mean|e| %.4f p95 %.4f max %.2f; oracle mean|e| %.4f p95 %.4f max %.2f\n",
                    surf[k].name.c_str(), o.mean_abs_mm, o.p95_mm, o.max_abs_mm, r.mean_abs_mm, r.p95_mm, r.max_abs_mm);
-      static constexpr const char* kWhy[kRejectionCount + 1] = {
-          "", "unlit", "saturated", "no-window", "range-edge", "weak", "lr", "flagged", "centre", "step", "noisy", "speckle"};
       std::fprintf(stderr, "  %s: pixels only the oracle keeps, why seamhead does not (oracle there >1 mm off):", surf[k].name.c_str());
       for (int i = 1; i <= kRejectionCount; ++i)
         if (lost[k][i] > 0)
-          std::fprintf(stderr, " %s %d (%.0f%% >1 mm)", kWhy[i], lost[k][i], 100.0 * lost_bad[k][i] / lost[k][i]);
+          std::fprintf(stderr, " %s %d (%.0f%% >1 mm)",
+                       i == kRejectionCount ? "speckle" : RejectionName(static_cast<Rejection>(i)), lost[k][i],
+                       100.0 * lost_bad[k][i] / lost[k][i]);
       std::fprintf(stderr, "\n");
       std::fflush(stdout);
     }
