@@ -277,10 +277,9 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
                          c.max_clipped_fraction);
   if (c.max_flagged_near < 0)
     return Status::Error(Code::kOutOfRange, "matcher.max_flagged_near = %d, must be >= 0", c.max_flagged_near);
-  if (c.plane_window_radius != 0 &&
-      (c.plane_window_radius <= c.window_radius || c.plane_window_radius > limits::kMaxWindowRadius))
-    return Status::Error(Code::kOutOfRange, "matcher.plane_window_radius = %d, must be 0 (off) or %d..%d",
-                         c.plane_window_radius, c.window_radius + 1, limits::kMaxWindowRadius);
+  if (c.plane_window_radius < 0 || c.plane_window_radius > limits::kMaxWindowRadius)
+    return Status::Error(Code::kOutOfRange, "matcher.plane_window_radius = %d, must be 0..%d (0: off)",
+                         c.plane_window_radius, limits::kMaxWindowRadius);
   if (bands < 1 || bands > 64)
     return Status::Error(Code::kOutOfRange, "matcher: %d bands, must be 1..64", bands);
   config_ = c;
@@ -1143,8 +1142,13 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
   const int w = width_, h = height_, R = config_.plane_window_radius;
   // Every pixel of the larger window within this of the pixel's local plane:
   // one smooth surface, no depth edge, no outlier (the first pass's noise is
-  // about 0.06 px).
-  constexpr float kOnPlanePx = 0.5f;
+  // about 0.06 px). 0.5 px let the blurred first pass across a 1.2 px step,
+  // below the depth-edge guard, pass as a plane, and the 9x9 window smeared
+  // it: 0.25 -> 0.33 px RMS there (`Sssd.PlaneWindowLeavesSmallStepsAlone`).
+  constexpr float kOnPlanePx = 0.25f;
+  // The curvature grid's points, from its fitted quadric (they are 3 px apart:
+  // a step shows as a jump, not a blur).
+  constexpr float kOnQuadricPx = 0.5f;
   // The slanted window starts from its 5x5 solution; one Gauss-Newton step
   // is not enough on the synthetic 0.2 and 0.82 px/px planes (0.021 -> 0.025
   // px RMS): up to three, as in the first pass.
@@ -1164,8 +1168,9 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
       const float d0 = p[static_cast<std::size_t>(y) * w + x];
       if (!IsValidDisparity(d0)) continue;
       // The window's plane from the differences across it, edge to edge in
-      // every row and column (their noise is about 0.01 px/px at R = 4);
-      // LocalSlope refines it only where the window is slanted.
+      // every row and column (their noise is about 0.01 px/px at R = 4).
+      // Where the window is slanted, LocalSlope's 7x7 fit replaces it, the
+      // slope the first pass's slanted window held.
       const float* c = p + static_cast<std::size_t>(y) * w + x;
       const std::ptrdiff_t wr = w;
       float sx = 0, sy = 0;
@@ -1190,17 +1195,37 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
       // separate on a full square grid): the first pass's noise is correlated
       // over its 5x5 windows, so the window's own pixels estimate it poorly
       // (every pixel of the 9x9: the plate 0.044 -> 0.059 mm RMS; every third
-      // of 25x25: 0.045 mm). Where that grid leaves the surface (within about
-      // 3R px of an edge), no correction.
-      float qu = 0, qv = 0;
+      // of 25x25: 0.045 mm). Where that grid leaves the image or a valid
+      // surface, or a grid point lies more than kOnQuadricPx off the fitted
+      // quadric (a step, an outlier), no correction.
+      // Every grid point must lie within kOnQuadricPx of the fitted surface:
+      // a step or an outlier on the grid leaves no correction.
+      float s0 = 0, su = 0, sv = 0, qu = 0, qv = 0, quv = 0;
       bool curved_ok = !(y < G * R || y >= h - G * R || x < G * R || x >= w - G * R);
-      for (int v = -R; v <= R && on_plane && curved_ok; ++v) {
+      for (int v = -R; v <= R && curved_ok; ++v) {
         const float* row = c + G * v * wr;
         for (int u = -R; u <= R && curved_ok; ++u) {
-          const float q = row[G * u];
-          curved_ok = IsValidDisparity(q) && std::abs(q - (d0 + G * (sx * u + sy * v))) <= G * G * kOnPlanePx;
+          const float q = row[G * u] - d0;
+          curved_ok = IsValidDisparity(row[G * u]);
+          s0 += q;
+          su += static_cast<float>(u) * q;
+          sv += static_cast<float>(v) * q;
           qu += (static_cast<float>(u * u) - m2) * q;
           qv += (static_cast<float>(v * v) - m2) * q;
+          quv += static_cast<float>(u * v) * q;
+        }
+      }
+      if (curved_ok) {  // the six terms separate on the full square grid
+        const float n_grid = static_cast<float>((2 * R + 1) * (2 * R + 1)), l_norm = n_grid * m2;
+        const float c0 = s0 / n_grid, cu = su / l_norm, cv = sv / l_norm, cuu = qu / q_norm, cvv = qv / q_norm,
+                    cuv = quv / (l_norm * m2);
+        for (int v = -R; v <= R && curved_ok; ++v) {
+          const float* row = c + G * v * wr;
+          for (int u = -R; u <= R && curved_ok; ++u) {
+            const float fu = static_cast<float>(u), fv = static_cast<float>(v);
+            const float fit = c0 + cu * fu + cv * fv + cuu * (fu * fu - m2) + cvv * (fv * fv - m2) + cuv * fu * fv;
+            curved_ok = std::abs(row[G * u] - d0 - fit) <= kOnQuadricPx;
+          }
         }
       }
       // One shift (or one plane) over a curved window measures the window's
@@ -1520,7 +1545,7 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
     ex.Run(band_count_, FillTask, this);
   }
   for (int b = 0; b < band_count_; ++b) bands_[b].stats.plane_window = 0;
-  if (pass1_ && config_.plane_window_radius > 0) {
+  if (pass1_ && config_.plane_window_radius > config_.window_radius) {  // not above it: off
     // Last: every measurement, filled ones too, may be measured again; none is added or removed.
     for (int y = 0; y < height_; ++y)
       std::memcpy(pass1_.get() + static_cast<std::size_t>(y) * width_, disparity.row(y), sizeof(float) * width_);

@@ -117,7 +117,7 @@ struct SssdConfig {
   // (0: off).
   double slant_min_slope = 0.1;
   // With slant_min_slope on: last, every valid pixel whose whole
-  // (2R+1)^2 neighbourhood, R = this, is valid and within 0.5 px of its local
+  // (2R+1)^2 neighbourhood, R = this, is valid and within 0.25 px of its local
   // plane (one smooth surface: no depth edge, no outlier) is measured again
   // with a window of that size, by the same step as before (the symmetric
   // one-shift step, or the slanted window where the slope reaches
@@ -127,8 +127,8 @@ struct SssdConfig {
   // off the centre's by the mean of the curvature terms (3.3x the 5x5
   // window's at R = 4); that is estimated from the first pass over 3x the
   // window and subtracted. A move of more than half a pixel keeps the first
-  // value. Adds or removes no point. 0: off; else window_radius < R <=
-  // limits::kMaxWindowRadius.
+  // value. Adds or removes no point. 0..limits::kMaxWindowRadius; 0, or a
+  // value not above window_radius, is off.
   int plane_window_radius = 4;
   // With slant_min_slope on: pixels left without a disparity but lit, next
   // to valid ones (within window_radius + 1 px: the image border, the bands

@@ -116,7 +116,7 @@ Result<ScanConfig> ReadScanConfig(const YamlNode& root, const std::string& path)
     if (m.slant_min_slope < 0) return p.Error("slant_min_slope", "must be >= 0 (0: off)");
     SH_ASSIGN_OR_RETURN(m.plane_window_radius, p.Integer("plane_window_radius", m.plane_window_radius));
     if (m.plane_window_radius < 0 || m.plane_window_radius > limits::kMaxWindowRadius)
-      return p.Error("plane_window_radius", "must be within 0..5 (0: off; above window_radius, checked by the matcher)");
+      return p.Error("plane_window_radius", "must be within 0..5 (0, or not above window_radius: off)");
     SH_ASSIGN_OR_RETURN(m.max_disparity_sigma_px, p.Number("max_disparity_sigma_px", m.max_disparity_sigma_px));
     if (m.max_disparity_sigma_px < 0) return p.Error("max_disparity_sigma_px", "must be >= 0 (0: off)");
     SH_ASSIGN_OR_RETURN(m.fill_min_centre_correlation,

@@ -363,6 +363,20 @@ TEST(Sssd, RefusesMismatchedInputs) {
   EXPECT_EQ(m.Match(s.lv, small, {d.data(), kW, kH, kW}, nullptr).code(), Code::kInvalidArgument);
   EXPECT_EQ(m.Configure(kW, kH, 4, SssdConfig{9, 0, 20}).code(), Code::kOutOfRange);  // window too big
   EXPECT_EQ(m.Configure(kW, kH, limits::kMaxPatternFrames + 1, c).code(), Code::kOutOfRange);
+  SssdConfig pw = c;
+  for (int radius : {-1, limits::kMaxWindowRadius + 1}) {
+    pw.plane_window_radius = radius;
+    const Status bad = m.Configure(kW, kH, 4, pw);
+    EXPECT_EQ(bad.code(), Code::kOutOfRange) << radius;
+    EXPECT_NE(std::string(bad.message()).find("matcher.plane_window_radius"), std::string::npos) << bad.message();
+  }
+  // A plane window not above the matching window is off, not an error (the
+  // default 4 with window_radius 4 or 5).
+  pw.plane_window_radius = 4;
+  for (int r : {4, 5}) {
+    pw.window_radius = r;
+    EXPECT_TRUE(m.Configure(kW, kH, 4, pw).ok()) << "window_radius " << r;
+  }
 }
 
 // The kernels and the banded, threaded matcher must give the same disparity
@@ -448,10 +462,11 @@ TEST(Sssd, ThreadedBandsGiveTheSameDisparityAsOneThread) {
 namespace seamhead::test_sssd {
 namespace {
 
-// A plane slanted in x: disparity d0 + s x at left pixel x, under dual
-// saw-tooth ramps (5 periods, rising and falling: the head's patterns) with
-// sharp wraps, each pixel the mean over its footprint, noise 1 DN.
-Sequence SlantedSawTooth(double d0, double s, double sy = 0) {
+// Dual saw-tooth ramps (5 periods, rising and falling: the head's patterns)
+// with sharp wraps on a surface whose right pixel (x, y) sees the left's
+// left_x(x, y), each pixel the mean over its footprint, Gaussian noise of
+// noise_dn DN.
+Sequence RenderSawTooth(const std::function<double(double, int)>& left_x, unsigned seed, double noise_dn) {
   const double periods[5] = {11.6, 23.2, 46.4, 92.8, 185.6};
   auto f = [&](int t, double x) {
     // The wrap falls over 1.5 px, about one projector pixel seen by the camera.
@@ -461,8 +476,8 @@ Sequence SlantedSawTooth(double d0, double s, double sy = 0) {
     return 40 + 170 * (t % 2 == 0 ? saw : 1 - saw);
   };
   Sequence seq(10);
-  std::mt19937 rng(11);
-  std::normal_distribution<double> noise(0, 1.0);
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0, noise_dn);
   constexpr int kSub = 16;
   for (int t = 0; t < 10; ++t)
     for (int y = 0; y < kH; ++y)
@@ -471,13 +486,19 @@ Sequence SlantedSawTooth(double d0, double s, double sy = 0) {
         for (int k = 0; k < kSub; ++k) {
           const double o = (k + 0.5) / kSub - 0.5;
           l += f(t, x + o);
-          r += f(t, (x + o + d0 + sy * y) / (1 - s));  // right x sees the left's (x + d0 + sy y) / (1 - s)
+          r += f(t, left_x(x + o, y));
         }
         seq.left[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(l / kSub + noise(rng)), 0L, 255L));
         seq.right[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(r / kSub + noise(rng)), 0L, 255L));
       }
   seq.Views();
   return seq;
+}
+
+// A plane slanted in x: disparity d0 + s x at left pixel x (and sy y), noise 1 DN.
+Sequence SlantedSawTooth(double d0, double s, double sy = 0) {
+  // Right x sees the left's (x + d0 + sy y) / (1 - s).
+  return RenderSawTooth([&](double x, int y) { return (x + d0 + sy * y) / (1 - s); }, 11, 1.0);
 }
 
 // The sequence matched with the slanted window off, then on (slant_min_slope =
@@ -667,30 +688,8 @@ TEST(Sssd, PlaneWindowLowersTheNoiseOfSmoothSurfacesAndStopsAtDepthSteps) {
   // of it (a depth step), saw-tooth frames with 3 DN of noise.
   const double d_bg = 6.3, d_fg = 14.7;
   const int step_x = 160;
-  const double periods[5] = {11.6, 23.2, 46.4, 92.8, 185.6};
-  auto f = [&](int t, double x) {
-    const double p = periods[t / 2], fall = 1.5 / p;
-    const double ph = x / p + 0.37 * t, u = ph - std::floor(ph);
-    const double saw = u < 1 - fall ? u / (1 - fall) : (1 - u) / fall;
-    return 40 + 170 * (t % 2 == 0 ? saw : 1 - saw);
-  };
-  Sequence seq(10);
-  std::mt19937 rng(17);
-  std::normal_distribution<double> noise(0, 3.0);
-  constexpr int kSub = 16;
-  for (int t = 0; t < 10; ++t)
-    for (int y = 0; y < kH; ++y)
-      for (int x = 0; x < kW; ++x) {
-        double l = 0, r = 0;
-        for (int k = 0; k < kSub; ++k) {
-          const double o = (k + 0.5) / kSub - 0.5, xr = x + o;
-          l += f(t, xr);
-          r += f(t, xr + (xr + d_fg >= step_x ? d_fg : d_bg));  // the foreground hides what lies behind it
-        }
-        seq.left[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(l / kSub + noise(rng)), 0L, 255L));
-        seq.right[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(r / kSub + noise(rng)), 0L, 255L));
-      }
-  seq.Views();
+  // In the right image the foreground hides what lies behind it.
+  Sequence seq = RenderSawTooth([&](double xr, int) { return xr + (xr + d_fg >= step_x ? d_fg : d_bg); }, 17, 3.0);
   MatchRun run[2];
   for (int on = 0; on < 2; ++on) {
     SssdConfig c;
@@ -747,6 +746,47 @@ TEST(Sssd, PlaneWindowLowersTheNoiseOfSmoothSurfacesAndStopsAtDepthSteps) {
   EXPECT_EQ(moved_near_step, 0) << "a window across the step is not one plane";
 }
 
+TEST(Sssd, PlaneWindowLeavesSmallStepsAlone) {
+  // A 1.2 px step, below the depth-edge guard (2 px), with the nearer face on
+  // the left: no occluded band, both sides valid up to the edge. The 9x9
+  // windows that hold both sides are not one plane and keep the 5x5 values.
+  const double d_fg = 8.0, d_bg = 6.8;
+  const int step_x = 160;
+  Sequence seq = RenderSawTooth([&](double xr, int) { return xr + d_fg < step_x ? xr + d_fg : xr + d_bg; }, 29, 1.0);
+  MatchRun run[2];
+  for (int on = 0; on < 2; ++on) {
+    SssdConfig c;
+    c.min_disparity = 0;
+    c.num_disparities = 40;
+    c.plane_window_radius = on ? 4 : 0;
+    run[on] = Match(seq, c);
+    ASSERT_TRUE(run[on].status.ok()) << run[on].status.message();
+  }
+  int near_step = 0, moved = 0, far = 0, far_moved = 0;
+  double near_se[2] = {};
+  for (int y = 8; y < kH - 8; ++y)
+    for (int x = step_x - 4; x <= step_x + 3; ++x) {  // the 9x9 windows holding both sides
+      const std::size_t i = static_cast<std::size_t>(y) * kW + x;
+      if (!IsValidDisparity(run[0].disp[i])) continue;
+      ++near_step;
+      moved += std::memcmp(&run[0].disp[i], &run[1].disp[i], sizeof(float)) != 0;
+      const double truth = x < step_x ? d_fg : d_bg;
+      for (int on = 0; on < 2; ++on) near_se[on] += (run[on].disp[i] - truth) * (run[on].disp[i] - truth);
+    }
+  for (int y = 8; y < kH - 8; ++y)
+    for (int x = 40; x < 120; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * kW + x;
+      ++far;
+      far_moved += std::memcmp(&run[0].disp[i], &run[1].disp[i], sizeof(float)) != 0;
+    }
+  std::printf("1.2 px step: %d of %d valid pixels within 4 px moved (RMS there %.4f px with 5x5, %.4f px after); "
+              "%d of %d far from it\n", moved, near_step, std::sqrt(near_se[0] / std::max(near_step, 1)),
+              std::sqrt(near_se[1] / std::max(near_step, 1)), far_moved, far);
+  EXPECT_GT(near_step, (kH - 16) * 6);  // both sides measured up to the edge
+  EXPECT_EQ(moved, 0);
+  EXPECT_GT(far_moved, far * 9 / 10);  // the same surface away from the step is measured again
+}
+
 TEST(Sssd, PlaneWindowSubtractsTheBiasOfCurvedSurfaces) {
   // A surface curved across the rows, d(x) = 10 + a (x - 160)^2 (a pipe seen
   // side on), slopes up to 0.4 px/px. One shift or one plane over a 9x9
@@ -754,36 +794,13 @@ TEST(Sssd, PlaneWindowSubtractsTheBiasOfCurvedSurfaces) {
   // (m2 = 20/3, the mean of u^2); over the 5x5 window 0.004 px.
   const double a = 0.002, xc = 160;
   auto truth = [&](double x) { return 10 + a * (x - xc) * (x - xc); };
-  const double periods[5] = {11.6, 23.2, 46.4, 92.8, 185.6};
-  auto f = [&](int t, double x) {
-    const double p = periods[t / 2], fall = 1.5 / p;
-    const double ph = x / p + 0.37 * t, u = ph - std::floor(ph);
-    const double saw = u < 1 - fall ? u / (1 - fall) : (1 - u) / fall;
-    return 40 + 170 * (t % 2 == 0 ? saw : 1 - saw);
-  };
   // The left x a right x sees: x - d(x) = xr (monotonic for x < 410), by Newton.
   auto left_of = [&](double xr) {
     double x = xr + truth(xr);
     for (int k = 0; k < 20; ++k) x -= (x - truth(x) - xr) / (1 - 2 * a * (x - xc));
     return x;
   };
-  Sequence seq(10);
-  std::mt19937 rng(23);
-  std::normal_distribution<double> noise(0, 1.0);
-  constexpr int kSub = 16;
-  for (int t = 0; t < 10; ++t)
-    for (int y = 0; y < kH; ++y)
-      for (int x = 0; x < kW; ++x) {
-        double l = 0, r = 0;
-        for (int k = 0; k < kSub; ++k) {
-          const double o = (k + 0.5) / kSub - 0.5;
-          l += f(t, x + o);
-          r += f(t, left_of(x + o));
-        }
-        seq.left[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(l / kSub + noise(rng)), 0L, 255L));
-        seq.right[t][y * kW + x] = static_cast<std::uint8_t>(std::clamp(std::lround(r / kSub + noise(rng)), 0L, 255L));
-      }
-  seq.Views();
+  Sequence seq = RenderSawTooth([&](double xr, int) { return left_of(xr); }, 23, 1.0);
   double mean[2] = {}, rms[2] = {};
   int n[2] = {}, measured_again = 0;
   for (int on = 0; on < 2; ++on) {

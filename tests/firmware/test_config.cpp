@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <string>
+
 #include <opencv2/core.hpp>
 
 #include "firmware/config/config_files.h"
@@ -62,6 +64,15 @@ TEST(Config, WrongValuesNameTheKey) {
   auto c = fw::LoadScanConfig(p);
   ASSERT_FALSE(c.ok());
   EXPECT_TRUE(Contains(c.status().message(), "matcher.window_radius")) << c.status().message();
+
+  for (const char* radius : {"-1", "6"}) {
+    p = test::WriteFile(dir, "pw.yaml", std::string("matcher:\n  plane_window_radius: ") + radius + "\n");
+    c = fw::LoadScanConfig(p);
+    ASSERT_FALSE(c.ok()) << radius;
+    EXPECT_TRUE(Contains(c.status().message(), "matcher.plane_window_radius")) << c.status().message();
+  }
+  p = test::WriteFile(dir, "pw4.yaml", "matcher:\n  window_radius: 4\n");  // the default plane window 4: off
+  EXPECT_TRUE(fw::LoadScanConfig(p).ok());
 
   p = test::WriteFile(dir, "c2.yaml", "working_range_mm: [700, 500]\n");
   c = fw::LoadScanConfig(p);

@@ -172,7 +172,8 @@ sim::RigConfig CentreCropRig() {
 TEST(AccuracyFull, FilletUprightsWithTheSlantedWindow) {
   // The fillet's plates stand at 45 degrees: 0.2 px of disparity per px. One
   // shift per window measured them at 0.21 mm RMS, 2.2x the oracle's on the
-  // pixels both keep; the slanted window at 0.07-0.09 mm.
+  // pixels both keep; the slanted window at 0.07-0.09 mm, and the slanted 9x9
+  // plane window at 0.061-0.072 mm.
   auto run = test::RunAccuracy(FullRig(), test::ReferenceScene("fillet"), Config());
   ASSERT_TRUE(run.ok()) << run.status().message();
   const auto& surf = run->truth.surfaces();
@@ -182,12 +183,24 @@ TEST(AccuracyFull, FilletUprightsWithTheSlantedWindow) {
     const double common = run->ours_common.surfaces[k].rms_mm, oracle = run->oracle_common.surfaces[k].rms_mm;
     std::printf("fillet %s: rms %.4f mm, both keep %.4f / %.4f = %.2f, >1 mm %.5f, valid %.4f\n", surf[k].name.c_str(),
                 ours.rms_mm, common, oracle, common / oracle, ours.bad_1mm_fraction, ours.valid_fraction);
-    EXPECT_LE(ours.rms_mm, 0.11) << surf[k].name;
-    EXPECT_LE(common, 0.85 * oracle) << surf[k].name;  // issue 12 asks 0.6x: not met on plane 1 (0.79)
+    EXPECT_LE(ours.rms_mm, 0.08) << surf[k].name;
+    EXPECT_LE(common, 0.7 * oracle) << surf[k].name;  // issue 12 asks 0.6x: not met on plane 1 (0.67)
     EXPECT_LE(ours.bad_1mm_fraction, 0.001) << surf[k].name;
     EXPECT_GE(ours.valid_fraction, 0.98) << surf[k].name;
   }
   EXPECT_GT(run->scan.match.slanted, 300000);
+  EXPECT_GT(run->scan.match.plane_window, 800000);
+}
+
+TEST(AccuracyFull, FixtureFacesBeatTheOracle) {
+  // The fixture's faces are small and slanted; the oracle's 3x3 window does
+  // well on them (0.09-0.10 mm on the pixels both keep). The 5x5 window
+  // reached 0.73x its RMS on the +z face; the 9x9 plane window 0.59x. Its -y
+  // face (13 366 lit pixels, below the 20 000 checked here) keeps 0.92 of its
+  // lit pixels against the oracle's 0.996 (docs/accuracy.md).
+  auto run = test::RunAccuracy(FullRig(), test::ReferenceScene("fixture"), Config());
+  ASSERT_TRUE(run.ok()) << run.status().message();
+  ExpectBeatsOracle("fixture", *run);
 }
 
 TEST(AccuracyHard, DarkSteelIsInvalidRatherThanWrong) {
