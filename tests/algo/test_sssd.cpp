@@ -683,6 +683,18 @@ TEST(Sssd, SlantedWindowLeavesFrontoParallelSurfacesAlone) {
   EXPECT_LT(rms, 0.08);
 }
 
+// The sequence matched with the plane window off (run[0]) and at radius 4 (run[1]).
+void MatchPlaneWindowOffOn(Sequence& seq, int num_disparities, MatchRun run[2]) {
+  for (int on = 0; on < 2; ++on) {
+    SssdConfig c;
+    c.min_disparity = 0;
+    c.num_disparities = num_disparities;
+    c.plane_window_radius = on ? 4 : 0;
+    run[on] = Match(seq, c);
+    EXPECT_TRUE(run[on].status.ok()) << run[on].status.message();
+  }
+}
+
 TEST(Sssd, PlaneWindowLowersTheNoiseOfSmoothSurfacesAndStopsAtDepthSteps) {
   // Background at 6.3 px left of x = 160, a foreground face at 14.7 px right
   // of it (a depth step), saw-tooth frames with 3 DN of noise.
@@ -691,14 +703,8 @@ TEST(Sssd, PlaneWindowLowersTheNoiseOfSmoothSurfacesAndStopsAtDepthSteps) {
   // In the right image the foreground hides what lies behind it.
   Sequence seq = RenderSawTooth([&](double xr, int) { return xr + (xr + d_fg >= step_x ? d_fg : d_bg); }, 17, 3.0);
   MatchRun run[2];
-  for (int on = 0; on < 2; ++on) {
-    SssdConfig c;
-    c.min_disparity = 0;
-    c.num_disparities = 40;
-    c.plane_window_radius = on ? 4 : 0;
-    run[on] = Match(seq, c);
-    ASSERT_TRUE(run[on].status.ok()) << run[on].status.message();
-  }
+  MatchPlaneWindowOffOn(seq, 40, run);
+  ASSERT_TRUE(run[0].status.ok() && run[1].status.ok());
   EXPECT_EQ(run[0].stats.plane_window, 0);
   EXPECT_EQ(run[0].why, run[1].why) << "the larger window adds or removes no point";
   // Truth and noise per interior column: the frames are the same in every
@@ -754,14 +760,8 @@ TEST(Sssd, PlaneWindowLeavesSmallStepsAlone) {
   const int step_x = 160;
   Sequence seq = RenderSawTooth([&](double xr, int) { return xr + d_fg < step_x ? xr + d_fg : xr + d_bg; }, 29, 1.0);
   MatchRun run[2];
-  for (int on = 0; on < 2; ++on) {
-    SssdConfig c;
-    c.min_disparity = 0;
-    c.num_disparities = 40;
-    c.plane_window_radius = on ? 4 : 0;
-    run[on] = Match(seq, c);
-    ASSERT_TRUE(run[on].status.ok()) << run[on].status.message();
-  }
+  MatchPlaneWindowOffOn(seq, 40, run);
+  ASSERT_TRUE(run[0].status.ok() && run[1].status.ok());
   int near_step = 0, moved = 0, far = 0, far_moved = 0;
   double near_se[2] = {};
   for (int y = 8; y < kH - 8; ++y)
@@ -801,16 +801,14 @@ TEST(Sssd, PlaneWindowSubtractsTheBiasOfCurvedSurfaces) {
     return x;
   };
   Sequence seq = RenderSawTooth([&](double xr, int) { return left_of(xr); }, 23, 1.0);
+  MatchRun run[2];
+  MatchPlaneWindowOffOn(seq, 80, run);
+  ASSERT_TRUE(run[0].status.ok() && run[1].status.ok());
+  const int measured_again = run[1].stats.plane_window;
   double mean[2] = {}, rms[2] = {};
-  int n[2] = {}, measured_again = 0;
+  int n[2] = {};
   for (int on = 0; on < 2; ++on) {
-    SssdConfig c;
-    c.min_disparity = 0;
-    c.num_disparities = 80;
-    c.plane_window_radius = on ? 4 : 0;
-    const MatchRun r = Match(seq, c);
-    ASSERT_TRUE(r.status.ok()) << r.status.message();
-    if (on) measured_again = r.stats.plane_window;
+    const MatchRun& r = run[on];
     for (int y = 16; y < kH - 16; ++y)
       for (int x = 80; x < 240; ++x) {  // slopes within 0.32 px/px
         const float d = r.disp[static_cast<std::size_t>(y) * kW + x];
