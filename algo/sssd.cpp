@@ -343,6 +343,12 @@ Status SssdMatcher::Configure(int width, int height, int max_frames, const SssdC
     band.rbest = std::make_unique<std::int32_t[]>(width);
     band.rdisp = std::make_unique<std::int32_t[]>(width);
     band.ldisp = std::make_unique<std::int32_t[]>(width);
+    if (pass1_ && c.plane_window_radius > c.window_radius) {
+      band.col_rg = std::make_unique<float[]>(width);
+      band.col_gg = std::make_unique<float[]>(width);
+      band.col_base = std::make_unique<std::int32_t[]>(width);
+      band.col_any = std::make_unique<std::uint32_t[]>(width);
+    }
   }
   return Status::Ok();
 }
@@ -1023,6 +1029,12 @@ bool SssdMatcher::LocalSlope(int x, int y, float dc, float* sx_out, float* sy_ou
   return true;
 }
 
+// Its loops over frames vectorize; AVX2, where the CPU has it, takes twice the
+// frames per instruction. Both clones do the same operations per frame in the
+// same order (no FMA, no reassociation): the same bits.
+#if defined(__x86_64__)
+__attribute__((target_clones("avx2", "default")))
+#endif
 bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, float* window_corr,
                                 float* sigma, int radius, int iterations) const {
   const int w = width_, h = height_, r = radius < 0 ? config_.window_radius : radius, fp = 2 * pairs_, n = frames_;
@@ -1138,8 +1150,53 @@ void SssdMatcher::PlaneWindowTask(void* self, int band) {
   m->PlaneWindowBand(m->bands_[band]);
 }
 
+bool SssdMatcher::WindowColumnSums(Band& band, int x, int y, int d, int r, GnSums* out) const {
+  const int w = width_, fp = 2 * pairs_;
+  const int xr = x - d;
+  // GradientSums' clean window: its rows, one column more each side, in both images.
+  if (x - r - 1 < 0 || x + r + 1 >= w || xr - r - 1 < 0 || xr + r + 1 >= w) return false;
+  std::uint32_t any = 0;
+  for (int xc = x - r - 1; xc <= x + r + 1; ++xc) {
+    if (band.col_base[xc] != d) {
+      // The column's 2r+1 pixels: sums of res g and g g over their frames as
+      // RowGradientSums takes them, and whether any is flagged or clipped.
+      std::uint32_t flagged = 0;
+      float rg = 0, gg = 0;
+      const int xq = xc - d;
+      const bool inside = xc >= 1 && xc + 1 < w && xq >= 1 && xq + 1 < w;  // its central differences
+      for (int yy = y - r; yy <= y + r; ++yy) {
+        const std::size_t row = static_cast<std::size_t>(yy) * w;
+        flagged |= flag_[0][row + xc] | flag_[1][row + xq] | clip_[0][row + xc] | clip_[1][row + xq];
+        if (!inside) continue;
+        const std::int16_t* l = &nl_[(row + xc) * fp];
+        const std::int16_t* q = &nrl_[(row + xq) * fp];
+        for (int i = 0; i < fp; ++i) {
+          const float g = static_cast<float>(l[i + fp] - l[i - fp] + q[i + fp] - q[i - fp]);
+          const float res = static_cast<float>(l[i] - q[i]);
+          rg += res * g;
+          gg += g * g;
+        }
+      }
+      band.col_rg[xc] = rg;
+      band.col_gg[xc] = gg;
+      band.col_any[xc] = flagged;
+      band.col_base[xc] = d;
+    }
+    any |= band.col_any[xc];
+  }
+  if (any != 0) return false;
+  float rg = 0, gg = 0;
+  for (int xc = x - r; xc <= x + r; ++xc) {
+    rg += band.col_rg[xc];
+    gg += band.col_gg[xc];
+  }
+  *out = GnSums{rg, gg, 0, (2 * r + 1) * (2 * r + 1) * frames_};
+  return true;
+}
+
 void SssdMatcher::PlaneWindowBand(Band& band) {
   const int w = width_, h = height_, R = config_.plane_window_radius;
+  constexpr int kMaxGrid = 2 * limits::kMaxWindowRadius + 1;
   // Every pixel of the larger window within this of the pixel's local plane:
   // one smooth surface, no depth edge, no outlier (the first pass's noise is
   // about 0.06 px). 0.5 px let the blurred first pass across a 1.2 px step,
@@ -1161,9 +1218,16 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
     for (int u = -R; u <= R; ++u)
       q_norm += (static_cast<float>(u * u) - m2) * (static_cast<float>(u * u) - m2);
   constexpr int G = 3;  // the curvature grid's step, px
+  const int side = 2 * R + 1;
+  float ulin[kMaxGrid], uquad[kMaxGrid];  // u and u^2 - m2 per grid column
+  for (int i = 0; i < side; ++i) {
+    ulin[i] = static_cast<float>(i - R);
+    uquad[i] = ulin[i] * ulin[i] - m2;
+  }
   int refined = 0;
   for (int y = std::max(band.y0, R); y < std::min(band.y1, h - R); ++y) {
     float* out = out_.row(y);
+    std::fill(band.col_base.get(), band.col_base.get() + w, kNoColumn);  // the row's columns are new
     for (int x = R + 2; x < w - R - 2; ++x) {
       const float d0 = p[static_cast<std::size_t>(y) * w + x];
       if (!IsValidDisparity(d0)) continue;
@@ -1184,10 +1248,15 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
       if (!on_plane) continue;
       sx /= static_cast<float>(2 * R * (2 * R + 1));
       sy /= static_cast<float>(2 * R * (2 * R + 1));
+      // Row by row, without a branch inside a row (it vectorizes). An invalid
+      // value (kInvalidDisparity) is never within kOnPlanePx of a plane through
+      // the valid d0 with slopes from valid values: the test covers it.
       for (int v = -R; v <= R && on_plane; ++v) {
         const float* row = c + v * wr;
-        for (int u = -R; u <= R && on_plane; ++u)
-          on_plane = IsValidDisparity(row[u]) && std::abs(row[u] - (d0 + sx * u + sy * v)) <= kOnPlanePx;
+        const float at = d0 + sy * static_cast<float>(v);
+        bool ok = true;
+        for (int u = -R; u <= R; ++u) ok &= std::abs(row[u] - (at + sx * static_cast<float>(u))) <= kOnPlanePx;
+        on_plane = ok;
       }
       if (!on_plane) continue;
       // The surface's curvature, d = ... + a u^2 + b v^2, by least squares on
@@ -1197,35 +1266,49 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
       // (every pixel of the 9x9: the plate 0.044 -> 0.059 mm RMS; every third
       // of 25x25: 0.045 mm). Where that grid leaves the image or a valid
       // surface, or a grid point lies more than kOnQuadricPx off the fitted
-      // quadric (a step, an outlier), no correction.
-      // Every grid point must lie within kOnQuadricPx of the fitted surface:
-      // a step or an outlier on the grid leaves no correction.
+      // quadric (a step, an outlier), no correction. Each grid row's sums
+      // first (without a branch: they vectorize), then the rows' terms.
       float s0 = 0, su = 0, sv = 0, qu = 0, qv = 0, quv = 0;
       bool curved_ok = !(y < G * R || y >= h - G * R || x < G * R || x >= w - G * R);
+      float grid[kMaxGrid * kMaxGrid];
       for (int v = -R; v <= R && curved_ok; ++v) {
         const float* row = c + G * v * wr;
-        for (int u = -R; u <= R && curved_ok; ++u) {
-          const float q = row[G * u] - d0;
-          curved_ok = IsValidDisparity(row[G * u]);
-          s0 += q;
-          su += static_cast<float>(u) * q;
-          sv += static_cast<float>(v) * q;
-          qu += (static_cast<float>(u * u) - m2) * q;
-          qv += (static_cast<float>(v * v) - m2) * q;
-          quv += static_cast<float>(u * v) * q;
+        float* g = grid + (v + R) * side;
+        bool valid = true;
+        for (int u = -R; u <= R; ++u) {
+          valid &= IsValidDisparity(row[G * u]);
+          g[u + R] = row[G * u] - d0;
         }
+        curved_ok = valid;
       }
-      if (curved_ok) {  // the six terms separate on the full square grid
-        const float n_grid = static_cast<float>((2 * R + 1) * (2 * R + 1)), l_norm = n_grid * m2;
+      if (curved_ok) {
+        for (int v = -R; v <= R; ++v) {
+          const float* g = grid + (v + R) * side;
+          float r0 = 0, r1 = 0, r2 = 0;
+          for (int i = 0; i < side; ++i) {
+            r0 += g[i];
+            r1 += ulin[i] * g[i];
+            r2 += uquad[i] * g[i];
+          }
+          const float fv = static_cast<float>(v);
+          s0 += r0;
+          su += r1;
+          sv += fv * r0;
+          qu += r2;
+          qv += (fv * fv - m2) * r0;
+          quv += fv * r1;
+        }
+        // the six terms separate on the full square grid
+        const float n_grid = static_cast<float>(side * side), l_norm = n_grid * m2;
         const float c0 = s0 / n_grid, cu = su / l_norm, cv = sv / l_norm, cuu = qu / q_norm, cvv = qv / q_norm,
                     cuv = quv / (l_norm * m2);
         for (int v = -R; v <= R && curved_ok; ++v) {
-          const float* row = c + G * v * wr;
-          for (int u = -R; u <= R && curved_ok; ++u) {
-            const float fu = static_cast<float>(u), fv = static_cast<float>(v);
-            const float fit = c0 + cu * fu + cv * fv + cuu * (fu * fu - m2) + cvv * (fv * fv - m2) + cuv * fu * fv;
-            curved_ok = std::abs(row[G * u] - d0 - fit) <= kOnQuadricPx;
-          }
+          const float fv = static_cast<float>(v);
+          const float at = c0 + cv * fv + cvv * (fv * fv - m2), slope = cu + cuv * fv;
+          const float* g = grid + (v + R) * side;
+          bool ok = true;
+          for (int i = 0; i < side; ++i) ok &= std::abs(g[i] - (at + slope * ulin[i] + cuu * uquad[i])) <= kOnQuadricPx;
+          curved_ok = ok;
         }
       }
       // One shift (or one plane) over a curved window measures the window's
@@ -1242,10 +1325,12 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
             !RefineSlanted(x, y, sx, sy, &d, nullptr, &sigma, R, kSlantedSteps))
           continue;
       } else {
-        // The one-shift symmetric step of RefineSymmetric over the larger window.
+        // The one-shift symmetric step of RefineSymmetric over the larger window:
+        // from the row's cached window columns where no pixel near the window
+        // is flagged or clipped, else GradientSums' exact path.
         const int base = static_cast<int>(std::lround(d0));
         GnSums g;
-        GradientSums(x, y, base, &g, R);
+        if (!WindowColumnSums(band, x, y, base, R, &g)) GradientSums(x, y, base, &g, R);
         if (!(g.gg > 0)) continue;
         const double delta = -4.0 * g.rg / g.gg;
         if (std::abs(delta) > 0.75) continue;

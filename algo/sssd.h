@@ -209,6 +209,12 @@ class SssdMatcher {
     int y0 = 0, y1 = 0;  // output rows [y0, y1)
     std::unique_ptr<std::int32_t[]> colsum, acc, cost;
     std::unique_ptr<std::int32_t[]> rbest, rdisp, ldisp;  // right arrays are reversed (k = W-1-x)
+    // plane_window_radius: per column of the current row, the one-shift
+    // window column's sums (res g, g g) at disparity col_base[x], and its
+    // flagged or clipped pixels (any != 0: the column needs the exact path).
+    std::unique_ptr<float[]> col_rg, col_gg;
+    std::unique_ptr<std::int32_t[]> col_base;
+    std::unique_ptr<std::uint32_t[]> col_any;
     MatchStats stats;
   };
   static void NormalizeTask(void* self, int camera);
@@ -248,6 +254,11 @@ class SssdMatcher {
   };
   void GradientSums(int x, int y, int d, GnSums* sums, int radius = -1) const;
   void PlaneWindowBand(Band& band);
+  // GradientSums at radius r from the band's cached window columns of row y
+  // (PlaneWindowBand); false where a pixel near the window is flagged or
+  // clipped or the window meets the border: GradientSums' exact path then.
+  bool WindowColumnSums(Band& band, int x, int y, int d, int r, GnSums* out) const;
+  static constexpr std::int32_t kNoColumn = INT32_MIN;
   static void PlaneWindowTask(void* self, int band);
   static float DisparitySigma(const GnSums& g, double scale);
 
