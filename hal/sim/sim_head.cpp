@@ -11,6 +11,12 @@ namespace seamhead::sim {
 namespace {
 
 // Separable Gaussian blur of a float image in place (tmp is scratch).
+// Both passes run tap by tap over whole rows (they vectorize; AVX2 where the
+// CPU has it), each output summing its taps in the same order as a per-pixel
+// loop would: the same bits either way.
+#if defined(__x86_64__)
+__attribute__((target_clones("avx2", "default")))
+#endif
 void GaussianBlur(ImageView<float> img, ImageView<float> tmp, double sigma) {
   if (sigma <= 0.05) return;
   constexpr int kMaxRadius = 12;
@@ -23,10 +29,15 @@ void GaussianBlur(ImageView<float> img, ImageView<float> tmp, double sigma) {
   for (int y = 0; y < h; ++y) {
     const float* s = img.row(y);
     float* d = tmp.row(y);
-    for (int x = 0; x < w; ++x) {
-      float acc = 0;
-      for (int i = -radius; i <= radius; ++i) acc += k[i + radius] * s[std::clamp(x + i, 0, w - 1)];
-      d[x] = acc;
+    for (int x = 0; x < w; ++x) d[x] = 0;
+    for (int i = -radius; i <= radius; ++i) {
+      const float ki = k[i + radius];
+      // x + i inside the row for x in [lo, hi); the border repeats its pixel.
+      const int lo = std::clamp(-i, 0, w), hi = std::clamp(w - i, lo, w);
+      for (int x = 0; x < lo; ++x) d[x] += ki * s[0];
+      const float* si = s + i;
+      for (int x = lo; x < hi; ++x) d[x] += ki * si[x];
+      for (int x = hi; x < w; ++x) d[x] += ki * s[w - 1];
     }
   }
   for (int y = 0; y < h; ++y) {
