@@ -1330,7 +1330,7 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
         // is flagged or clipped, else GradientSums' exact path.
         const int base = static_cast<int>(std::lround(d0));
         GnSums g;
-        if (!WindowColumnSums(band, x, y, base, R, &g)) GradientSums(x, y, base, &g, R);
+        if (!window_columns_ || !WindowColumnSums(band, x, y, base, R, &g)) GradientSums(x, y, base, &g, R);
         if (!(g.gg > 0)) continue;
         const double delta = -4.0 * g.rg / g.gg;
         if (std::abs(delta) > 0.75) continue;

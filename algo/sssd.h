@@ -203,6 +203,9 @@ class SssdMatcher {
   ImageView<const std::uint8_t> reasons() const { return {reason_.get(), width_, height_, width_}; }
   // The kernel Configure() chose (never kAuto).
   SssdKernel kernel() const { return kernel_; }
+  // Tests only: false makes the plane window take GradientSums' exact path
+  // everywhere instead of its row's cached window columns; both must agree.
+  void SetWindowColumnsForTesting(bool on) { window_columns_ = on; }
 
  private:
   struct Band {
@@ -266,6 +269,7 @@ class SssdMatcher {
                                 const std::int16_t* const*, int, int, std::int32_t*);
   SssdConfig config_;
   SssdKernel kernel_ = SssdKernel::kScalar;
+  bool window_columns_ = true;
   UpdateKernel update_ = nullptr;
   int width_ = 0, height_ = 0, max_frames_ = 0, frames_ = 0, pairs_ = 0;
   int nd_pad_ = 0;             // disparities rounded up to a multiple of 16

@@ -752,6 +752,46 @@ TEST(Sssd, PlaneWindowLowersTheNoiseOfSmoothSurfacesAndStopsAtDepthSteps) {
   EXPECT_EQ(moved_near_step, 0) << "a window across the step is not one plane";
 }
 
+TEST(Sssd, PlaneWindowColumnSumsAgreeWithTheExactPath) {
+  // A plane of 0.03 px/px: the one-shift 9x9 window nearly everywhere. Blocks
+  // clipped in one frame and a saturated patch send the windows near them to
+  // GradientSums' exact path; the others sum their row's cached columns.
+  Sequence seq = SlantedSawTooth(12.3, 0.03);
+  ClipBlocks(seq, 150, 30, 110);
+  for (int t = 0; t < seq.n; ++t)
+    for (int y = 60; y < 63; ++y)
+      for (int x = 240; x < 243; ++x) seq.left[t][y * kW + x] = 255;
+  seq.Views();
+  SssdConfig c;
+  c.min_disparity = 0;
+  c.num_disparities = 40;
+  c.plane_window_radius = 4;
+  MatchRun run[2];
+  for (int columns = 0; columns < 2; ++columns) {
+    SssdMatcher m;
+    ASSERT_TRUE(m.Configure(kW, kH, seq.n, c).ok());
+    m.SetWindowColumnsForTesting(columns == 1);
+    run[columns].status = m.Match(seq.lv, seq.rv, {run[columns].disp.data(), kW, kH, kW}, &run[columns].stats);
+    ASSERT_TRUE(run[columns].status.ok()) << run[columns].status.message();
+  }
+  EXPECT_GT(run[1].stats.plane_window, 10000);
+  EXPECT_EQ(run[0].stats.plane_window, run[1].stats.plane_window);
+  EXPECT_GT(run[1].stats.partly_clipped, 0);
+  int compared = 0;
+  double worst = 0;
+  for (int i = 0; i < kW * kH; ++i) {
+    ASSERT_EQ(IsValidDisparity(run[0].disp[i]), IsValidDisparity(run[1].disp[i])) << "pixel " << i;
+    if (!IsValidDisparity(run[0].disp[i])) continue;
+    ++compared;
+    worst = std::max(worst, static_cast<double>(std::abs(run[0].disp[i] - run[1].disp[i])));
+  }
+  std::printf("plane window: %d pixels measured again, %d compared, largest difference %.2g px\n",
+              run[1].stats.plane_window, compared, worst);
+  // The sums are of integer products; here they stay exact in float, so the
+  // two agree bit for bit (a 1 % error in the columns' res g moved 0.007 px).
+  EXPECT_LE(worst, 1e-4) << "the columns' sums are the window's, up to float rounding";
+}
+
 TEST(Sssd, PlaneWindowLeavesSmallStepsAlone) {
   // A 1.2 px step, below the depth-edge guard (2 px), with the nearer face on
   // the left: no occluded band, both sides valid up to the edge. The 9x9
