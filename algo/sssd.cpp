@@ -1032,10 +1032,7 @@ bool SssdMatcher::LocalSlope(int x, int y, float dc, float* sx_out, float* sy_ou
 // Its loops over frames vectorize; AVX2, where the CPU has it, takes twice the
 // frames per instruction. Both clones do the same operations per frame in the
 // same order (no FMA, no reassociation): the same bits.
-#if defined(__x86_64__)
-__attribute__((target_clones("avx2", "default")))
-#endif
-bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, float* window_corr,
+SH_CLONES bool SssdMatcher::RefineSlanted(int x, int y, float sx, float sy, float* d_io, float* window_corr,
                                 float* sigma, int radius, int iterations) const {
   const int w = width_, h = height_, r = radius < 0 ? config_.window_radius : radius, fp = 2 * pairs_, n = frames_;
   const std::uint8_t* flags_l = flag_[0].get();

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "algo/core/clones.h"
 #include "algo/random.h"
 #include "config/limits.h"
 
@@ -14,10 +15,7 @@ namespace {
 // Both passes run tap by tap over whole rows (they vectorize; AVX2 where the
 // CPU has it), each output summing its taps in the same order as a per-pixel
 // loop would: the same bits either way.
-#if defined(__x86_64__)
-__attribute__((target_clones("avx2", "default")))
-#endif
-void GaussianBlur(ImageView<float> img, ImageView<float> tmp, double sigma) {
+SH_CLONES void GaussianBlur(ImageView<float> img, ImageView<float> tmp, double sigma) {
   if (sigma <= 0.05) return;
   constexpr int kMaxRadius = 12;
   const int radius = std::min(kMaxRadius, static_cast<int>(std::ceil(3.0 * sigma)));
