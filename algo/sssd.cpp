@@ -1222,6 +1222,7 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
     uquad[i] = ulin[i] * ulin[i] - m2;
   }
   int refined = 0;
+  band.columns_used = 0;
   for (int y = std::max(band.y0, R); y < std::min(band.y1, h - R); ++y) {
     float* out = out_.row(y);
     std::fill(band.col_base.get(), band.col_base.get() + w, kNoColumn);  // the row's columns are new
@@ -1327,7 +1328,10 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
         // is flagged or clipped, else GradientSums' exact path.
         const int base = static_cast<int>(std::lround(d0));
         GnSums g;
-        if (!window_columns_ || !WindowColumnSums(band, x, y, base, R, &g)) GradientSums(x, y, base, &g, R);
+        if (window_columns_ && WindowColumnSums(band, x, y, base, R, &g))
+          ++band.columns_used;
+        else
+          GradientSums(x, y, base, &g, R);
         if (!(g.gg > 0)) continue;
         const double delta = -4.0 * g.rg / g.gg;
         if (std::abs(delta) > 0.75) continue;
@@ -1626,7 +1630,10 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
       std::memcpy(pass1_.get() + static_cast<std::size_t>(y) * width_, disparity.row(y), sizeof(float) * width_);
     ex.Run(band_count_, FillTask, this);
   }
-  for (int b = 0; b < band_count_; ++b) bands_[b].stats.plane_window = 0;
+  for (int b = 0; b < band_count_; ++b) {
+    bands_[b].stats.plane_window = 0;
+    bands_[b].columns_used = 0;
+  }
   if (pass1_ && config_.plane_window_radius > config_.window_radius) {  // not above it: off
     // Last: every measurement, filled ones too, may be measured again; none is added or removed.
     for (int y = 0; y < height_; ++y)
@@ -1647,6 +1654,8 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
     total.filled += s.filled;
     total.plane_window += s.plane_window;
   }
+  window_columns_used_ = 0;
+  for (int b = 0; b < band_count_; ++b) window_columns_used_ += bands_[b].columns_used;
   total.valid -= total.step_rejected + total.noisy_rejected;  // both come after the bands, on valid pixels
   total.valid += total.filled;
   if (stats) *stats = total;

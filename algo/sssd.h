@@ -206,6 +206,8 @@ class SssdMatcher {
   // Tests only: false makes the plane window take GradientSums' exact path
   // everywhere instead of its row's cached window columns; both must agree.
   void SetWindowColumnsForTesting(bool on) { window_columns_ = on; }
+  // Tests only: how many windows the last Match() summed from cached columns.
+  int WindowColumnsUsedForTesting() const { return window_columns_used_; }
 
  private:
   struct Band {
@@ -218,6 +220,7 @@ class SssdMatcher {
     std::unique_ptr<float[]> col_rg, col_gg;
     std::unique_ptr<std::int32_t[]> col_base;
     std::unique_ptr<std::uint32_t[]> col_any;
+    int columns_used = 0;  // windows summed from the cache in the last Match()
     MatchStats stats;
   };
   static void NormalizeTask(void* self, int camera);
@@ -257,9 +260,11 @@ class SssdMatcher {
   };
   void GradientSums(int x, int y, int d, GnSums* sums, int radius = -1) const;
   void PlaneWindowBand(Band& band);
-  // GradientSums at radius r from the band's cached window columns of row y
-  // (PlaneWindowBand); false where a pixel near the window is flagged or
-  // clipped or the window meets the border: GradientSums' exact path then.
+  // GradientSums' rg and gg at radius r (rr is left 0) from the band's cached
+  // window columns of row y (PlaneWindowBand), summed column by column: the
+  // same as GradientSums while the integer sums stay below 2^24, else up to
+  // float rounding. False where a pixel near the window is flagged or clipped
+  // or the window meets the border: GradientSums' exact path then.
   bool WindowColumnSums(Band& band, int x, int y, int d, int r, GnSums* out) const;
   static constexpr std::int32_t kNoColumn = INT32_MIN;
   static void PlaneWindowTask(void* self, int band);
@@ -270,6 +275,7 @@ class SssdMatcher {
   SssdConfig config_;
   SssdKernel kernel_ = SssdKernel::kScalar;
   bool window_columns_ = true;
+  int window_columns_used_ = 0;
   UpdateKernel update_ = nullptr;
   int width_ = 0, height_ = 0, max_frames_ = 0, frames_ = 0, pairs_ = 0;
   int nd_pad_ = 0;             // disparities rounded up to a multiple of 16

@@ -33,8 +33,7 @@ SH_CLONES void GaussianBlur(ImageView<float> img, ImageView<float> tmp, double s
       // x + i inside the row for x in [lo, hi); the border repeats its pixel.
       const int lo = std::clamp(-i, 0, w), hi = std::clamp(w - i, lo, w);
       for (int x = 0; x < lo; ++x) d[x] += ki * s[0];
-      const float* si = s + i;
-      for (int x = lo; x < hi; ++x) d[x] += ki * si[x];
+      for (int x = lo; x < hi; ++x) d[x] += ki * s[x + i];
       for (int x = hi; x < w; ++x) d[x] += ki * s[w - 1];
     }
   }

@@ -754,42 +754,56 @@ TEST(Sssd, PlaneWindowLowersTheNoiseOfSmoothSurfacesAndStopsAtDepthSteps) {
 
 TEST(Sssd, PlaneWindowColumnSumsAgreeWithTheExactPath) {
   // A plane of 0.03 px/px: the one-shift 9x9 window nearly everywhere. Blocks
-  // clipped in one frame and a saturated patch send the windows near them to
-  // GradientSums' exact path; the others sum their row's cached columns.
+  // clipped in one frame and saturated patches in both images send the
+  // windows near them to GradientSums' exact path; the others sum their row's
+  // cached columns. With 10 frames and with 9 (a padded frame slot).
   Sequence seq = SlantedSawTooth(12.3, 0.03);
   ClipBlocks(seq, 150, 30, 110);
   for (int t = 0; t < seq.n; ++t)
     for (int y = 60; y < 63; ++y)
-      for (int x = 240; x < 243; ++x) seq.left[t][y * kW + x] = 255;
-  seq.Views();
-  SssdConfig c;
-  c.min_disparity = 0;
-  c.num_disparities = 40;
-  c.plane_window_radius = 4;
-  MatchRun run[2];
-  for (int columns = 0; columns < 2; ++columns) {
-    SssdMatcher m;
-    ASSERT_TRUE(m.Configure(kW, kH, seq.n, c).ok());
-    m.SetWindowColumnsForTesting(columns == 1);
-    run[columns].status = m.Match(seq.lv, seq.rv, {run[columns].disp.data(), kW, kH, kW}, &run[columns].stats);
-    ASSERT_TRUE(run[columns].status.ok()) << run[columns].status.message();
+      for (int x = 240; x < 243; ++x) {
+        seq.left[t][y * kW + x] = 255;
+        seq.right[t][(y + 10) * kW + x - 40] = 255;
+      }
+  for (int frames : {10, 9}) {
+    seq.n = frames;
+    seq.Views();
+    SssdConfig c;
+    c.min_disparity = 0;
+    c.num_disparities = 40;
+    c.plane_window_radius = 4;
+    MatchRun run[2];
+    int used[2] = {};
+    for (int columns = 0; columns < 2; ++columns) {
+      SssdMatcher m;
+      ASSERT_TRUE(m.Configure(kW, kH, seq.n, c).ok());
+      m.SetWindowColumnsForTesting(columns == 1);
+      run[columns].status = m.Match(seq.lv, seq.rv, {run[columns].disp.data(), kW, kH, kW}, &run[columns].stats);
+      ASSERT_TRUE(run[columns].status.ok()) << run[columns].status.message();
+      used[columns] = m.WindowColumnsUsedForTesting();
+    }
+    EXPECT_GT(run[1].stats.plane_window, 10000) << frames << " frames";
+    EXPECT_EQ(run[0].stats.plane_window, run[1].stats.plane_window) << frames << " frames";
+    EXPECT_GT(run[1].stats.partly_clipped, 0);
+    EXPECT_EQ(used[0], 0);
+    // Both paths ran: most windows from the columns, those near the patches exactly.
+    EXPECT_GT(used[1], run[1].stats.plane_window / 2) << frames << " frames";
+    EXPECT_LT(used[1], run[1].stats.plane_window) << frames << " frames";
+    int compared = 0;
+    double worst = 0;
+    for (int i = 0; i < kW * kH; ++i) {
+      ASSERT_EQ(IsValidDisparity(run[0].disp[i]), IsValidDisparity(run[1].disp[i])) << "pixel " << i;
+      if (!IsValidDisparity(run[0].disp[i])) continue;
+      ++compared;
+      worst = std::max(worst, static_cast<double>(std::abs(run[0].disp[i] - run[1].disp[i])));
+    }
+    std::printf("plane window, %d frames: %d pixels measured again, %d of them from cached columns; %d compared, "
+                "largest difference %.2g px\n",
+                frames, run[1].stats.plane_window, used[1], compared, worst);
+    // The sums are of integer products; here they stay exact in float, so the
+    // two agree bit for bit (a 1 % error in the columns' res g moved 0.007 px).
+    EXPECT_LE(worst, 1e-4) << "the columns' sums are the window's, up to float rounding";
   }
-  EXPECT_GT(run[1].stats.plane_window, 10000);
-  EXPECT_EQ(run[0].stats.plane_window, run[1].stats.plane_window);
-  EXPECT_GT(run[1].stats.partly_clipped, 0);
-  int compared = 0;
-  double worst = 0;
-  for (int i = 0; i < kW * kH; ++i) {
-    ASSERT_EQ(IsValidDisparity(run[0].disp[i]), IsValidDisparity(run[1].disp[i])) << "pixel " << i;
-    if (!IsValidDisparity(run[0].disp[i])) continue;
-    ++compared;
-    worst = std::max(worst, static_cast<double>(std::abs(run[0].disp[i] - run[1].disp[i])));
-  }
-  std::printf("plane window: %d pixels measured again, %d compared, largest difference %.2g px\n",
-              run[1].stats.plane_window, compared, worst);
-  // The sums are of integer products; here they stay exact in float, so the
-  // two agree bit for bit (a 1 % error in the columns' res g moved 0.007 px).
-  EXPECT_LE(worst, 1e-4) << "the columns' sums are the window's, up to float rounding";
 }
 
 TEST(Sssd, PlaneWindowLeavesSmallStepsAlone) {
