@@ -1221,7 +1221,8 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
     ulin[i] = static_cast<float>(i - R);
     uquad[i] = ulin[i] * ulin[i] - m2;
   }
-  int refined = 0;
+  int refined = 0, recovered = 0;
+  const float max_sigma = static_cast<float>(config_.max_disparity_sigma_px);
   band.columns_used = 0;
   for (int y = std::max(band.y0, R); y < std::min(band.y1, h - R); ++y) {
     float* out = out_.row(y);
@@ -1316,12 +1317,26 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
       // corrected). Subtracted.
       const float curvature_bias = curved_ok ? m2 * (qu + qv) / (G * G * q_norm) : 0.0f;  // a, b per px^2
       float d = d0;
+      const std::size_t idx = static_cast<std::size_t>(y) * w + x;
+      const bool noisy = reason_[idx] == static_cast<std::uint8_t>(Rejection::kNoisy);
       if (std::max(std::abs(sx), std::abs(sy)) >= min_slope) {
         // Slanted: the slanted window, as the first pass measured it, larger.
         float sigma;
         if (!LocalSlope(x, y, d0, &sx, &sy) ||
             !RefineSlanted(x, y, sx, sy, &d, nullptr, &sigma, R, kSlantedSteps))
           continue;
+        if (noisy && !(sigma <= max_sigma)) continue;
+      } else if (noisy) {
+        // Too noisy for the 5x5 window: the 9x9 one, with its own deviation
+        // estimate (GradientSums' exact path, which sums res res too).
+        const int base = static_cast<int>(std::lround(d0));
+        GnSums g;
+        GradientSums(x, y, base, &g, R);
+        if (!(g.gg > 0)) continue;
+        const double delta = -4.0 * g.rg / g.gg;
+        if (std::abs(delta) > 0.75) continue;
+        if (!(DisparitySigma(g, 16.0) <= max_sigma)) continue;
+        d = static_cast<float>(base + delta);
       } else {
         // The one-shift symmetric step of RefineSymmetric over the larger window:
         // from the row's cached window columns where no pixel near the window
@@ -1343,9 +1358,14 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
       if (std::abs(d - d0) > 0.5f) continue;
       out[x] = d;
       ++refined;
+      if (noisy) {
+        reason_[idx] = static_cast<std::uint8_t>(Rejection::kNone);
+        ++recovered;
+      }
     }
   }
   band.stats.plane_window = refined;
+  band.noisy_recovered = recovered;
 }
 
 void SssdMatcher::FillTask(void* self, int band) {
@@ -1613,11 +1633,16 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
     // Too noisy to be a measurement (dark, low-contrast, defocused): invalid,
     // not guessed. After the depth-edge guard, whose jumps need every pixel.
     const float max_sigma = static_cast<float>(config_.max_disparity_sigma_px);
+    // Their values are kept (in cand_, free after the slanted pass): the plane
+    // window may measure them again with its larger window (PlaneWindowBand).
+    const bool keep = cand_ && config_.plane_window_radius > config_.window_radius;
+    if (keep) std::fill(cand_.get(), cand_.get() + static_cast<std::size_t>(width_) * height_, kInvalidDisparity);
     for (int y = 0; y < height_; ++y) {
       float* row = disparity.row(y);
       const float* sg = sigma_.get() + static_cast<std::size_t>(y) * width_;
       for (int x = 0; x < width_; ++x)
         if (IsValidDisparity(row[x]) && sg[x] > max_sigma) {
+          if (keep) cand_[static_cast<std::size_t>(y) * width_ + x] = row[x];
           row[x] = kInvalidDisparity;
           reason_[static_cast<std::size_t>(y) * width_ + x] = static_cast<std::uint8_t>(Rejection::kNoisy);
           ++total.noisy_rejected;
@@ -1635,10 +1660,20 @@ Status SssdMatcher::Match(std::span<const Gray8> left, std::span<const Gray8> ri
     bands_[b].columns_used = 0;
   }
   if (pass1_ && config_.plane_window_radius > config_.window_radius) {  // not above it: off
-    // Last: every measurement, filled ones too, may be measured again; none is added or removed.
+    // Last: every measurement, filled ones too, may be measured again; none is
+    // removed, and a pixel the noise guard rejected is added back when the
+    // larger window measures it within max_disparity_sigma_px.
     for (int y = 0; y < height_; ++y)
       std::memcpy(pass1_.get() + static_cast<std::size_t>(y) * width_, disparity.row(y), sizeof(float) * width_);
+    // The noise guard's rejections take part with their values: as neighbours
+    // in the plane and curvature tests, and to be measured again themselves.
+    if (cand_ && sigma_ && config_.max_disparity_sigma_px > 0) {
+      const std::size_t px = static_cast<std::size_t>(width_) * height_;
+      for (std::size_t i = 0; i < px; ++i)
+        if (reason_[i] == static_cast<std::uint8_t>(Rejection::kNoisy) && IsValidDisparity(cand_[i])) pass1_[i] = cand_[i];
+    }
     ex.Run(band_count_, PlaneWindowTask, this);
+    for (int b = 0; b < band_count_; ++b) total.noisy_rejected -= bands_[b].noisy_recovered;
   }
   total.unlit = prep_stats_[0].unlit;
   total.partly_clipped = prep_stats_[0].partly_clipped;

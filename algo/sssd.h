@@ -127,8 +127,12 @@ struct SssdConfig {
   // off the centre's by the mean of the curvature terms (3.3x the 5x5
   // window's at R = 4); that is estimated from the first pass over 3x the
   // window and subtracted. A move of more than half a pixel keeps the first
-  // value. Adds or removes no point. 0..limits::kMaxWindowRadius; 0, or a
-  // value not above window_radius, is off.
+  // value. Removes no point. A pixel the noise guard rejected
+  // (max_disparity_sigma_px) takes part with its value, as a neighbour and
+  // itself: it is added back where the larger window measures it within that
+  // deviation (hard_fillet's upright valid 0.80 -> 0.85, its points more than
+  // 1 mm off 0.00100 -> 0.00093). 0..limits::kMaxWindowRadius; 0, or a value
+  // not above window_radius, is off.
   int plane_window_radius = 4;
   // With slant_min_slope on: pixels left without a disparity but lit, next
   // to valid ones (within window_radius + 1 px: the image border, the bands
@@ -221,6 +225,7 @@ class SssdMatcher {
     std::unique_ptr<std::int32_t[]> col_base;
     std::unique_ptr<std::uint32_t[]> col_any;
     int columns_used = 0;  // windows summed from the cache in the last Match()
+    int noisy_recovered = 0;
     MatchStats stats;
   };
   static void NormalizeTask(void* self, int camera);

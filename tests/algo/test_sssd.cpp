@@ -706,7 +706,7 @@ TEST(Sssd, PlaneWindowLowersTheNoiseOfSmoothSurfacesAndStopsAtDepthSteps) {
   MatchPlaneWindowOffOn(seq, 40, run);
   ASSERT_TRUE(run[0].status.ok() && run[1].status.ok());
   EXPECT_EQ(run[0].stats.plane_window, 0);
-  EXPECT_EQ(run[0].why, run[1].why) << "the larger window adds or removes no point";
+  EXPECT_EQ(run[0].why, run[1].why) << "the larger window removes no point (nor adds one: none is too noisy here)";
   // Truth and noise per interior column: the frames are the same in every
   // row, so the saw-tooth's own subpixel error is too; the spread across the
   // rows of a column is the noise.
@@ -804,6 +804,50 @@ TEST(Sssd, PlaneWindowColumnSumsAgreeWithTheExactPath) {
     // two agree bit for bit (a 1 % error in the columns' res g moved 0.007 px).
     EXPECT_LE(worst, 1e-4) << "the columns' sums are the window's, up to float rounding";
   }
+}
+
+TEST(Sssd, PlaneWindowMeasuresAgainWhatTheNoiseGuardRejected) {
+  // A 0.03 px/px plane under 4 DN of noise, the noise guard at 0.03 px: many
+  // 5x5 measurements are too noisy. The 9x9 window measures most of them
+  // within the guard's deviation, and they are as accurate as the rest.
+  Sequence seq = RenderSawTooth([](double x, int) { return (x + 12.3) / (1 - 0.03); }, 23, 4.0);
+  const auto truth = [](int x) { return (12.3 + 0.03 * x); };
+  MatchRun run[2];
+  for (int on = 0; on < 2; ++on) {
+    SssdConfig c;
+    c.min_disparity = 0;
+    c.num_disparities = 40;
+    c.max_disparity_sigma_px = 0.03;
+    c.plane_window_radius = on ? 4 : 0;
+    run[on] = Match(seq, c);  // checks every reason against its count
+    ASSERT_TRUE(run[on].status.ok()) << run[on].status.message();
+  }
+  const int rejected = run[0].stats.noisy_rejected, left = run[1].stats.noisy_rejected;
+  double se_back = 0, se_kept = 0;
+  int back = 0, kept = 0;
+  for (int y = 8; y < kH - 8; ++y)
+    for (int x = 16; x < kW - 16; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * kW + x;
+      if (!IsValidDisparity(run[1].disp[i])) continue;
+      const double e = run[1].disp[i] - truth(x);
+      if (IsValidDisparity(run[0].disp[i])) {
+        se_kept += e * e;
+        ++kept;
+      } else if (run[0].why[i] == static_cast<std::uint8_t>(Rejection::kNoisy)) {
+        se_back += e * e;
+        ++back;
+      }
+    }
+  const double rms_back = back ? std::sqrt(se_back / back) : 1e9, rms_kept = kept ? std::sqrt(se_kept / kept) : 1e9;
+  std::printf("noise guard: %d rejected with 5x5, %d left with 9x9; %d interior ones back at %.4f px RMS, the others "
+              "%.4f px\n", rejected, left, back, rms_back, rms_kept);
+  EXPECT_GT(rejected, 2000);
+  EXPECT_LT(left, rejected / 2);
+  EXPECT_GT(back, 1000);
+  EXPECT_LT(rms_back, 1.5 * rms_kept);
+  // Nothing else changes: every pixel valid without the larger window stays valid.
+  for (int i = 0; i < kW * kH; ++i)
+    if (IsValidDisparity(run[0].disp[i])) ASSERT_TRUE(IsValidDisparity(run[1].disp[i])) << "pixel " << i;
 }
 
 TEST(Sssd, PlaneWindowLeavesSmallStepsAlone) {
