@@ -1326,30 +1326,22 @@ void SssdMatcher::PlaneWindowBand(Band& band) {
             !RefineSlanted(x, y, sx, sy, &d, nullptr, &sigma, R, kSlantedSteps))
           continue;
         if (noisy && !(sigma <= max_sigma)) continue;
-      } else if (noisy) {
-        // Too noisy for the 5x5 window: the 9x9 one, with its own deviation
-        // estimate (GradientSums' exact path, which sums res res too).
-        const int base = static_cast<int>(std::lround(d0));
-        GnSums g;
-        GradientSums(x, y, base, &g, R);
-        if (!(g.gg > 0)) continue;
-        const double delta = -4.0 * g.rg / g.gg;
-        if (std::abs(delta) > 0.75) continue;
-        if (!(DisparitySigma(g, 16.0) <= max_sigma)) continue;
-        d = static_cast<float>(base + delta);
       } else {
         // The one-shift symmetric step of RefineSymmetric over the larger window:
         // from the row's cached window columns where no pixel near the window
-        // is flagged or clipped, else GradientSums' exact path.
+        // is flagged or clipped, else GradientSums' exact path. A pixel too
+        // noisy for the 5x5 window takes the exact path, which sums res res
+        // too, for the 9x9 window's own deviation estimate.
         const int base = static_cast<int>(std::lround(d0));
         GnSums g;
-        if (window_columns_ && WindowColumnSums(band, x, y, base, R, &g))
+        if (!noisy && window_columns_ && WindowColumnSums(band, x, y, base, R, &g))
           ++band.columns_used;
         else
           GradientSums(x, y, base, &g, R);
         if (!(g.gg > 0)) continue;
         const double delta = -4.0 * g.rg / g.gg;
         if (std::abs(delta) > 0.75) continue;
+        if (noisy && !(DisparitySigma(g, 16.0) <= max_sigma)) continue;
         d = static_cast<float>(base + delta);
       }
       d -= curvature_bias;
